@@ -1,0 +1,172 @@
+"""Trot generator: phase oscillator + cycloid swing + linear stance + leg IK -> joint targets.
+
+Diagonal pairs (FL+RR, FR+RL) alternate with duty factor 0.5. What made it walk (DESIGN 3):
+a cycloid fore-aft swing (a linear one lands the foot too fast and brakes the body), feet a few
+cm behind the hips, 3 Hz steps. Two IMU feedbacks fix what open loop cannot: heading (an
+open-loop trot drifts tens of degrees in 20 s on bricks) and trunk pitch/roll (on a 12 deg
+slope the open-loop trot slides back and falls): foot targets are placed in the gravity-aligned
+frame and leg lengths are trimmed by a PI loop that keeps the trunk level.
+
+Joint targets are computed once per control step (IK of 4 feet) and linearly interpolated over
+the substeps: the position actuators see a smooth ramp at the cost of one IK call per step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from terrain_env.robots.quadruped import QuadrupedModel
+
+LEG_PHASE = np.array([0.0, 0.5, 0.5, 0.0])  # FL, FR, RL, RR: trot
+
+
+@dataclass(frozen=True)
+class GaitCommand:
+    """One command to the trot generator (SI units)."""
+
+    vx: float = 0.0  # forward speed, m/s
+    vy: float = 0.0  # lateral speed, m/s
+    yaw_rate: float = 0.0  # rad/s
+    step_freq: float = 3.0  # steps (full cycles) per second, Hz
+    step_height: float = 0.07  # swing apex above stance, m
+    body_height: float | None = None  # trunk height, m; None: the robot's standing height
+    stance_width: float = 0.0  # extra lateral foot offset, m (outwards)
+
+
+# Range of each GaitCommand field that a normalised action in [-1, 1] maps onto.
+GAIT_RANGES: dict[str, tuple[float, float]] = {
+    "vx": (-0.6, 1.2),
+    "vy": (-0.4, 0.4),
+    "yaw_rate": (-1.5, 1.5),
+    "step_freq": (2.0, 4.0),
+    "step_height": (0.03, 0.12),
+    "body_height": (0.26, 0.33),
+}
+GAIT_ACTION_FIELDS: tuple[str, ...] = tuple(GAIT_RANGES)
+
+
+def command_from_action(action: np.ndarray, scale: float = 1.0) -> GaitCommand:
+    """Map a normalised 6-vector (vx, vy, yaw rate, freq, step height, body height) to SI.
+
+    ``scale`` stretches lengths and speeds for robots of another size (1 = ours).
+    """
+    a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+    vals = {}
+    for k, (name, (lo, hi)) in enumerate(GAIT_RANGES.items()):
+        v = lo + (a[k] + 1.0) * 0.5 * (hi - lo)
+        vals[name] = v * scale if name in ("vx", "vy", "step_height", "body_height") else v
+    return GaitCommand(**vals)
+
+
+def action_from_command(cmd: GaitCommand, scale: float = 1.0) -> np.ndarray:
+    """Inverse of ``command_from_action`` (for scripted policies that think in SI units)."""
+    out = np.zeros(len(GAIT_RANGES), dtype=np.float32)
+    for k, (name, (lo, hi)) in enumerate(GAIT_RANGES.items()):
+        v = getattr(cmd, name)
+        if v is None:
+            v = 0.295
+        if name in ("vx", "vy", "step_height", "body_height"):
+            v = v / scale
+        out[k] = 2.0 * (v - lo) / (hi - lo) - 1.0
+    return np.clip(out, -1.0, 1.0)
+
+
+def _quat_to_rpy(quat: np.ndarray) -> tuple[float, float, float]:
+    """Roll, pitch, yaw (ZYX) of a MuJoCo quaternion (w, x, y, z)."""
+    w, x, y, z = quat
+    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return float(roll), float(pitch), float(yaw)
+
+
+class TrotGenerator:
+    """Stateful trot: call ``reset`` at episode start, then ``step`` once per control step."""
+
+    def __init__(
+        self,
+        robot: QuadrupedModel,
+        foot_x: float = -0.05,
+        yaw_gain: float = 1.5,
+        level_gains: tuple[float, float] = (0.0, 1.0),
+        vertical_gain: float = 0.0,
+        duty: float = 0.5,
+    ) -> None:
+        self.robot = robot
+        self.foot_x = foot_x
+        self.yaw_gain = yaw_gain
+        self.level_kp, self.level_ki = level_gains
+        self.duty = duty
+        self.vertical_gain = vertical_gain
+        g = robot.kinematics.geometry
+        self._hip_xy = g.hip[:, :2] + np.stack((np.zeros(4), g.thigh[:, 1]), axis=1)
+        self._radius = float(np.mean(robot.model.geom_size[robot.foot_geom_ids, 0]))
+        self.reset()
+
+    def reset(self, yaw: float = 0.0) -> None:
+        """Zero the phase and the integrators; hold the current heading."""
+        self.phase = 0.0
+        self.heading = yaw
+        self._level_int = np.zeros(2)  # integrated (roll, pitch) trims
+        self._last_q: np.ndarray | None = None
+        self.yaw_rate_cmd = 0.0  # yaw rate actually commanded after heading feedback
+
+    def foot_targets(self, cmd: GaitCommand, phase: float, rp_trim: np.ndarray,
+                     roll: float, pitch: float) -> np.ndarray:
+        """Foot targets ``[4, 3]`` in the trunk frame at oscillator ``phase`` in [0, 1)."""
+        height = self.robot.standing_height if cmd.body_height is None else cmd.body_height
+        w = self.yaw_rate_cmd
+        nom_x = self._hip_xy[:, 0] + self.foot_x
+        nom_y = self._hip_xy[:, 1] + np.sign(self._hip_xy[:, 1]) * cmd.stance_width
+        t_stance = self.duty / max(cmd.step_freq, 1e-3)
+        stride_x = (cmd.vx - w * nom_y) * t_stance
+        stride_y = (cmd.vy + w * nom_x) * t_stance
+        ph = (phase + LEG_PHASE) % 1.0
+        stance = ph < self.duty
+        s_st = ph / self.duty
+        s_sw = (ph - self.duty) / (1.0 - self.duty)
+        cyc = s_sw - np.sin(2.0 * np.pi * s_sw) / (2.0 * np.pi)  # 0 -> 1, zero end speeds
+        u = np.where(stance, 0.5 - s_st, cyc - 0.5)  # -0.5 .. 0.5 along the stride
+        lift = np.where(stance, 0.0, 0.5 * cmd.step_height * (1.0 - np.cos(2.0 * np.pi * s_sw)))
+        # trunk frame: the legs hold the trunk rigidly (that is what stabilises pitch and roll);
+        # slow trims of the leg lengths level it on slopes, and the feet shift fore-aft so the
+        # legs stay vertical in the world, keeping the support under the centre of mass.
+        px = nom_x + u * stride_x + self.vertical_gain * height * np.sin(pitch)
+        py = nom_y + u * stride_y - self.vertical_gain * height * np.sin(roll)
+        pz = -(height - self._radius) + lift - px * np.sin(rp_trim[1]) + py * np.sin(rp_trim[0])
+        return np.stack((px, py, pz), axis=1)
+
+    def step(self, cmd: GaitCommand, quat: np.ndarray, n_substeps: int, dt: float) -> np.ndarray:
+        """Advance by ``n_substeps`` physics steps of ``dt``; joint targets ``[n_substeps, 12]``.
+
+        ``quat`` is the trunk orientation from the IMU (w, x, y, z).
+        """
+        roll, pitch, yaw = _quat_to_rpy(quat)
+        t = n_substeps * dt
+        self.heading += cmd.yaw_rate * t
+        err = (self.heading - yaw + np.pi) % (2.0 * np.pi) - np.pi
+        self.yaw_rate_cmd = float(np.clip(cmd.yaw_rate + self.yaw_gain * err, -2.0, 2.0))
+        rp = np.array([roll, pitch])
+        self._level_int = np.clip(self._level_int + self.level_ki * rp * t, -0.35, 0.35)
+        trim = self.level_kp * rp + self._level_int
+        self.phase = (self.phase + cmd.step_freq * t) % 1.0
+        feet = self.foot_targets(cmd, self.phase, trim, roll, pitch)
+        q_end = self.robot.kinematics.inverse(feet).reshape(12)
+        lo, hi = self._ctrl_range
+        q_end = np.clip(q_end, lo, hi)
+        q_start = q_end if self._last_q is None else self._last_q
+        self._last_q = q_end
+        alpha = np.arange(1, n_substeps + 1, dtype=float)[:, None] / n_substeps
+        return q_start + alpha * (q_end - q_start)
+
+    @property
+    def _ctrl_range(self) -> tuple[np.ndarray, np.ndarray]:
+        rng = self.robot.model.actuator_ctrlrange[self.robot.actuator_ids]
+        return rng[:, 0], rng[:, 1]
+
+
+def command_fields() -> tuple[str, ...]:
+    """Names of all GaitCommand fields (for docs and validation)."""
+    return tuple(f.name for f in fields(GaitCommand))
