@@ -92,6 +92,40 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
             return (proba >= 0.5).astype(np.float32)
         return self.classes_[np.argmax(proba, axis=1)]
 
+    # -- persistence (classifiers.io) -----------------------------------------------------------
+    #: fitted attributes that are rebuilt by ``_after_load`` instead of being saved
+    _transient_state: tuple[str, ...] = ()
+
+    def _get_state(self) -> tuple[dict, dict[str, np.ndarray]]:
+        """Fitted state as (JSON-able dict, numeric arrays); used by ``classifiers.io.save``.
+
+        The default takes every public attribute ending in ``_``: numeric arrays go to the
+        weights file, string arrays, tuples and plain scalars to the JSON metadata. Methods
+        holding other objects list them in ``_transient_state`` and rebuild them in
+        ``_after_load``.
+        """
+        meta: dict = {}
+        arrays: dict[str, np.ndarray] = {}
+        for key, value in vars(self).items():
+            if not key.endswith("_") or key.startswith("_") or key in self._transient_state:
+                continue
+            if isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
+                arrays[key] = np.ascontiguousarray(value)
+            else:
+                meta[key] = _to_json(value, f"{type(self).__name__}.{key}")
+        return meta, arrays
+
+    def _set_state(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:
+        """Inverse of :meth:`_get_state`."""
+        for key, value in meta.items():
+            setattr(self, key, _from_json(value))
+        for key, value in arrays.items():
+            setattr(self, key, value)
+        self._after_load()
+
+    def _after_load(self) -> None:
+        """Rebuild what ``_transient_state`` names (default: nothing)."""
+
     # -- validation ----------------------------------------------------------------------------
     def _check_X(self, X: np.ndarray, fitting: bool) -> np.ndarray:
         X = np.asarray(X, dtype=np.float64)
@@ -122,14 +156,79 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         return X[:, :, self.channel_index_]
 
 
+def _to_json(value, where: str):
+    """Plain data -> JSON value; tuples and string arrays are tagged so they come back typed."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "US":
+            return {"__str_array__": value.tolist()}
+        if value.dtype.kind in "biuf":
+            return {"__array__": value.tolist(), "dtype": value.dtype.str}
+        raise TypeError(f"{where}: cannot save an array of dtype {value.dtype}")
+    if isinstance(value, tuple):
+        return {"__tuple__": [_to_json(v, where) for v in value]}
+    if isinstance(value, list):
+        return [_to_json(v, where) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _to_json(v, where) for k, v in value.items()}
+    if isinstance(value, np.generic):
+        return value.item()
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    raise TypeError(f"{where}: cannot save a {type(value).__name__}; list it in _transient_state")
+
+
+def _from_json(value):
+    if isinstance(value, dict):
+        if "__str_array__" in value:
+            return np.array(value["__str_array__"])
+        if "__array__" in value:
+            return np.array(value["__array__"], dtype=np.dtype(value["dtype"]))
+        if "__tuple__" in value:
+            return tuple(_from_json(v) for v in value["__tuple__"])
+        return {k: _from_json(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_from_json(v) for v in value]
+    return value
+
+
 def require(channels: Sequence[str], wanted: Sequence[str], method: str) -> list[str]:
     """Return ``wanted`` if every name is in ``channels``, else a ValueError naming the missing."""
     missing = [c for c in wanted if c not in channels]
     if missing:
         raise ValueError(
-            f"{method} needs channels {missing} that are not in the data; available: {list(channels)}"
+            f"{method} needs channels {missing} that are not in the data; "
+            f"available: {list(channels)}"
         )
     return list(wanted)
+
+
+SENSOR_GROUPS: tuple[str, ...] = ("acc", "gyro", "mag")
+
+
+def sensor_channels(channels: Sequence[str], sensors: Sequence[str] | str | None,
+                    method: str) -> list[str]:
+    """Channels of the IMU sensor groups ``sensors`` (``acc``/``gyro``/``mag``; None = all present).
+
+    A channel belongs to group ``g`` when its name starts with ``g_`` (``acc_x``, ``gyro_z``).
+    """
+    present = [g for g in SENSOR_GROUPS if any(c.startswith(g + "_") for c in channels)]
+    if sensors is None:
+        if not present:
+            raise ValueError(f"{method} found no acc_*, gyro_* or mag_* channels in "
+                             f"{list(channels)}")
+        groups = present
+    else:
+        wanted = [sensors] if isinstance(sensors, str) else list(sensors)
+        bad = [s for s in wanted if s not in SENSOR_GROUPS]
+        if bad or not wanted:
+            raise ValueError(f"sensors must be a non-empty subset of {SENSOR_GROUPS}, "
+                             f"got {sensors!r}")
+        missing = [s for s in wanted if s not in present]
+        if missing:
+            raise ValueError(f"{method} needs {missing} channels (acc_*, gyro_*, mag_*) that "
+                             f"are not in the data; available: {list(channels)}")
+        groups = wanted
+    return [c for c in channels if c.split("_")[0] in groups]
 
 
 _REGISTRY: dict[str, Callable[..., WindowClassifier]] = {}
@@ -151,9 +250,16 @@ def available() -> list[str]:
     return sorted(_REGISTRY)
 
 
+def get_class(name: str) -> Callable[..., WindowClassifier]:
+    """The class registered as ``name`` (ValueError listing the names if unknown)."""
+    if name not in _REGISTRY:
+        raise ValueError(f"unknown classifier {name!r}; available: {available()}")
+    return _REGISTRY[name]
+
+
 def make(name: str, **params) -> WindowClassifier:
     """Build the registered method ``name`` with constructor parameters ``params``."""
-    if name not in _REGISTRY:
+    if not isinstance(name, str) or name not in _REGISTRY:
         raise ValueError(f"unknown classifier {name!r}; available: {available()}")
     cls = _REGISTRY[name]
     valid = cls._get_param_names()

@@ -1,0 +1,188 @@
+"""Turn any fitted window classifier into an online one: resampling, ring buffer, hop, smoothing.
+
+The stream (e.g. the simulator's 400 Hz sensors) is resampled causally to the rate the classifier
+was trained at, windows of the fitted length end every ``hop_s`` seconds, and the newest belief is
+returned. Every stage keeps its own state, so feeding a stream in chunks of any size gives the
+same beliefs, bit for bit, as feeding it at once (tests check it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from fractions import Fraction
+
+import numpy as np
+from scipy.signal import firwin
+
+from classifiers.base import WindowClassifier
+
+
+class StreamResampler:
+    """Causal polyphase FIR resampler by ``L/M`` (anti-aliasing low-pass at 0.9 x the new Nyquist).
+
+    Output sample ``k`` is the filtered value at input time ``k * M / L`` and is emitted as soon as
+    the input at that time has arrived. The history before the first sample is taken equal to the
+    first sample (no start transient on a sensor offset such as gravity). The filter delays the
+    signal by ``delay_s``.
+    """
+
+    def __init__(self, rate_in: float, rate_out: float, n_channels: int, taps_per_phase: int = 12):
+        if not (rate_in > 0 and rate_out > 0):
+            raise ValueError(f"rates must be > 0, got {rate_in!r} -> {rate_out!r}")
+        ratio = Fraction(float(rate_out) / float(rate_in)).limit_denominator(1000)
+        if abs(float(ratio) - rate_out / rate_in) > 1e-9 * rate_out / rate_in:
+            raise ValueError(f"cannot resample {rate_in} Hz -> {rate_out} Hz with a ratio of "
+                             f"integers <= 1000")
+        self.L, self.M = ratio.numerator, ratio.denominator
+        self.n_channels = int(n_channels)
+        if self.L == self.M == 1:
+            h = np.ones(1)
+        else:
+            n = taps_per_phase * max(self.L, self.M) + 1
+            h = firwin(n, 0.9 / max(self.L, self.M), window=("kaiser", 5.0)) * self.L
+        self.Q = -(-len(h) // self.L)
+        padded = np.zeros(self.Q * self.L)
+        padded[: len(h)] = h
+        self._phases = padded.reshape(self.Q, self.L).T  # [L, Q]: h[p + q L]
+        self.delay_s = (len(h) - 1) / 2 / (rate_in * self.L)
+        self.reset()
+
+    def reset(self) -> None:
+        self.n_in = 0
+        self.n_out = 0
+        self._hist = np.zeros((0, self.n_channels))
+
+    def update(self, x: np.ndarray) -> np.ndarray:
+        """Input samples ``[n, C]`` -> the output samples they complete ``[k, C]``."""
+        x = np.asarray(x, dtype=np.float64)
+        if len(x) == 0:
+            return np.zeros((0, self.n_channels))
+        if self.L == self.M == 1:
+            self.n_in += len(x)
+            self.n_out += len(x)
+            return x.copy()
+        if self.n_in == 0:
+            self._hist = np.repeat(x[:1], self.Q - 1, axis=0)
+        buf = np.concatenate([self._hist, x])
+        n_after = self.n_in + len(x)
+        k_end = -(-(n_after * self.L) // self.M)
+        ks = np.arange(self.n_out, k_end)
+        pos = ks * self.M
+        phase, local = pos % self.L, pos // self.L - self.n_in + self.Q - 1
+        y = np.zeros((len(ks), self.n_channels))
+        for q in range(self.Q):  # fixed summation order: identical for every chunking
+            y += self._phases[phase, q][:, None] * buf[local - q]
+        self._hist = buf[len(buf) - (self.Q - 1):] if self.Q > 1 else buf[:0]
+        self.n_in, self.n_out = n_after, k_end
+        return y
+
+    def input_index(self, k: np.ndarray) -> np.ndarray:
+        """Index of the input sample at which output ``k`` became available."""
+        return (np.asarray(k) * self.M) // self.L
+
+
+class OnlineClassifier:
+    """A fitted window classifier fed a sample stream (implements ``OnlineTerrainClassifier``).
+
+    ``window_s``: None takes the fitted window (``window_samples_`` at the classifier's rate);
+    a value must agree with it. ``hop_s``: time between beliefs. ``smoothing`` in [0, 1): weight of
+    the previous belief in an exponential moving average (0 = the newest window alone).
+    After each ``update``, ``events`` lists ``(stream_sample_index, belief)`` for every window
+    completed, and ``belief_age_s`` is the time from the end of the newest belief's window to the
+    newest sample (at the classifier's rate; the resampler adds ``resampler.delay_s``).
+    """
+
+    def __init__(self, window_clf: WindowClassifier, stream_rate_hz: float,
+                 stream_channels: Sequence[str], window_s: float | None = None,
+                 hop_s: float = 0.05, smoothing: float = 0.0):
+        if not hasattr(window_clf, "window_samples_"):
+            raise ValueError(f"{type(window_clf).__name__} is not fitted: call fit(X, y) first")
+        self.clf = window_clf
+        self.rate = float(window_clf.sample_rate_hz)
+        self.window = int(window_clf.window_samples_)
+        if window_s is not None and abs(window_s * self.rate - self.window) > 0.5:
+            raise ValueError(f"window_s={window_s} s is {window_s * self.rate:.1f} samples at "
+                             f"{self.rate} Hz but the classifier was fitted on {self.window}")
+        self.hop = int(round(hop_s * self.rate))
+        if self.hop < 1:
+            raise ValueError(f"hop_s={hop_s!r} is under one sample at {self.rate} Hz")
+        if not 0 <= smoothing < 1:
+            raise ValueError(f"smoothing must be in [0, 1), got {smoothing!r}")
+        self.smoothing = float(smoothing)
+        self.channels = tuple(stream_channels)
+        self.sample_rate_hz = float(stream_rate_hz)
+        needed = list(window_clf.used_channels_)
+        missing = [c for c in needed if c not in self.channels]
+        if missing:
+            raise ValueError(f"the stream lacks channels {missing} that {type(window_clf).__name__}"
+                             f" reads; stream channels: {list(self.channels)}")
+        self._cols = np.array([self.channels.index(c) for c in needed], dtype=np.int64)
+        self.classes = tuple(str(c) for c in window_clf.classes_)
+        self.resampler = StreamResampler(self.sample_rate_hz, self.rate, len(needed))
+        make_extractor = getattr(window_clf, "streaming_extractor", None)
+        self._extractor = make_extractor(self.hop) if make_extractor else None
+        self.reset()
+
+    def reset(self) -> None:
+        self.resampler.reset()
+        if self._extractor is not None:
+            self._extractor.reset()
+        self._tail = np.zeros((0, len(self._cols)))
+        self._n = 0  # resampled samples seen
+        self.belief: np.ndarray | None = None
+        self.belief_age_s = float("inf")
+        self._last_end = None
+        self.events: list[tuple[int, np.ndarray]] = []
+
+    def update(self, samples: np.ndarray) -> np.ndarray | None:
+        samples = np.asarray(samples, dtype=np.float64)
+        if samples.ndim != 2 or samples.shape[1] != len(self.channels):
+            raise ValueError(f"expected samples [n, {len(self.channels)}], got {samples.shape}")
+        x = self.resampler.update(samples[:, self._cols])
+        ends, proba = self._windows(x)
+        self._n += len(x)
+        self.events = []
+        for end, p in zip(ends, proba, strict=True):
+            if self.belief is None or self.smoothing == 0:
+                self.belief = p
+            else:
+                self.belief = self.smoothing * self.belief + (1 - self.smoothing) * p
+            self._last_end = int(end)
+            self.events.append((int(self.resampler.input_index(end)), self.belief.copy()))
+        if self._last_end is not None:
+            self.belief_age_s = (self._n - 1 - self._last_end) / self.rate
+        return None if self.belief is None else self.belief.copy()
+
+    def _windows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Windows completed by the resampled block ``x``: end indices and probabilities."""
+        m = len(self.classes)
+        if self._extractor is not None:
+            ends, feats = self._extractor.update(x)
+            return ends, self.clf.proba_from_streaming(feats) if len(ends) else np.zeros((0, m))
+        buf = np.concatenate([self._tail, x])  # the last window - 1 samples, then the new ones
+        start0 = self._n - len(self._tail)  # global index of buf[0]
+        self._tail = buf[max(len(buf) - (self.window - 1), 0):]
+        first = max(self.window - 1, self._n)
+        first += (-(first - (self.window - 1))) % self.hop
+        ends = np.arange(first, self._n + len(x), self.hop)
+        if len(ends) == 0:
+            return ends, np.zeros((0, m))
+        idx = (ends - start0)[:, None] + np.arange(-self.window + 1, 1)[None]
+        return ends, self.clf._predict_proba(buf[idx])
+
+
+def run_offline(online: OnlineClassifier, stream: np.ndarray,
+                chunk: int | None = None) -> list[tuple[int, np.ndarray]]:
+    """Reset and feed ``stream [T, C]`` (in chunks of ``chunk`` samples, default all at once).
+
+    Returns every ``(stream_sample_index, belief)``; equals what the loop sees step by step.
+    """
+    online.reset()
+    step = len(stream) if chunk is None else int(chunk)
+    if step < 1:
+        raise ValueError(f"chunk must be >= 1, got {chunk!r}")
+    out: list[tuple[int, np.ndarray]] = []
+    for i in range(0, len(stream), step):
+        online.update(stream[i : i + step])
+        out.extend(online.events)
+    return out
