@@ -32,13 +32,15 @@ LABEL_UPDATES = ("joint", "separate")
 
 
 # -- losses -------------------------------------------------------------------------------------
-def masked_bce(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    """Mean binary cross-entropy over the finite entries of ``target``; NaN entries are masked.
+def masked_bce(logits: torch.Tensor, target: torch.Tensor,
+               mask: torch.Tensor | None = None) -> torch.Tensor:
+    """Mean binary cross-entropy over unmasked entries (default mask: finite ``target``).
 
     Masked entries are replaced by 0 *before* the loss and weighted 0, so their value can never
     reach the gradient (NaN * 0 would). Returns 0 (with a graph) when everything is masked.
     """
-    mask = torch.isfinite(target)
+    if mask is None:
+        mask = torch.isfinite(target)
     safe = torch.where(mask, target, torch.zeros_like(target))
     per = nn.functional.binary_cross_entropy_with_logits(logits, safe, reduction="none")
     per = torch.where(mask, per, torch.zeros_like(per))
@@ -192,27 +194,25 @@ class TorchWindowClassifier(WindowClassifier):
         return torch.cat(outs).double().numpy() if outs else np.zeros((0, len(self.classes_)))
 
     # -- state for classifiers.io ---------------------------------------------------------------
-    _state_arrays: ClassVar[tuple[str, ...]] = ("mean_", "std_")
+    _transient_state: ClassVar[tuple[str, ...]] = ("module_",)
+    _MODULE_PREFIX: ClassVar[str] = "module_."
 
-    def _get_state(self) -> dict[str, np.ndarray]:
-        """Learned arrays + network weights as flat numpy arrays (safetensors-ready)."""
-        state = {f"attr.{k}": np.asarray(getattr(self, k)) for k in self._state_arrays}
-        state.update({f"module.{k}": v.detach().cpu().numpy()
-                      for k, v in self.module_.state_dict().items()})
-        return state
+    def _get_state(self) -> tuple[dict, dict[str, np.ndarray]]:
+        """Base state (normaliser arrays, classes, channels) + the network's weights as arrays."""
+        meta, arrays = super()._get_state()
+        for k, v in self.module_.state_dict().items():
+            arrays[self._MODULE_PREFIX + k] = np.ascontiguousarray(v.detach().cpu().numpy())
+        return meta, arrays
 
-    def _set_state(self, state: dict[str, np.ndarray]) -> None:
-        """Inverse of ``_get_state``; needs ``classes_``, ``used_channels_``, ``window_samples_``
-        (restored by ``io`` from the JSON metadata) to rebuild the network."""
-        for k in self._state_arrays:
-            setattr(self, k, np.asarray(state[f"attr.{k}"]))
+    def _set_state(self, meta: dict, arrays: dict[str, np.ndarray]) -> None:
+        """Inverse of ``_get_state``: restore attributes, rebuild the network, load its weights."""
+        p = self._MODULE_PREFIX
+        weights = {k[len(p):]: torch.as_tensor(np.array(v)) for k, v in arrays.items()
+                   if k.startswith(p)}
+        super()._set_state(meta, {k: v for k, v in arrays.items() if not k.startswith(p)})
         self.module_ = self._build_module(*self._module_args())
-        sd = {k[len("module."):]: torch.as_tensor(np.asarray(v)) for k, v in state.items()
-              if k.startswith("module.")}
-        self.module_.load_state_dict(sd)
+        self.module_.load_state_dict(weights)
         self.module_.eval()
-        self.n_parameters_ = sum(p.numel() for p in self.module_.parameters())
-
 
 # -- networks -----------------------------------------------------------------------------------
 class _CNN1DNet(nn.Module):

@@ -77,7 +77,6 @@ class Fusion2025(TorchWindowClassifier):
         "command_hidden": 8, "head_hidden": 16, "label_hidden": 8, "lr": 1e-3,
         "random_state": 0,
     }
-    _state_arrays: ClassVar[tuple[str, ...]] = ("lo_", "hi_")
 
     def __init__(
         self,
