@@ -103,6 +103,8 @@ class TrotGenerator:
         g = robot.kinematics.geometry
         self._hip_xy = g.hip[:, :2] + np.stack((np.zeros(4), g.thigh[:, 1]), axis=1)
         self._radius = float(np.mean(robot.model.geom_size[robot.foot_geom_ids, 0]))
+        ctrl = robot.model.actuator_ctrlrange[robot.actuator_ids]
+        self._lo, self._hi = ctrl[:, 0].copy(), ctrl[:, 1].copy()
         self.reset()
 
     def reset(self, yaw: float = 0.0) -> None:
@@ -138,33 +140,31 @@ class TrotGenerator:
         pz = -(height - self._radius) + lift - px * np.sin(rp_trim[1]) + py * np.sin(rp_trim[0])
         return np.stack((px, py, pz), axis=1)
 
-    def step(self, cmd: GaitCommand, quat: np.ndarray, n_substeps: int, dt: float) -> np.ndarray:
-        """Advance by ``n_substeps`` physics steps of ``dt``; joint targets ``[n_substeps, 12]``.
+    def step_target(self, cmd: GaitCommand, quat: np.ndarray, duration: float) -> np.ndarray:
+        """Advance the oscillator by ``duration`` s; joint targets ``[12]`` for its end.
 
-        ``quat`` is the trunk orientation from the IMU (w, x, y, z).
+        ``quat`` is the trunk orientation from the IMU (w, x, y, z). Holding this target over
+        a 20 ms control step walks as well as interpolating it (tested), and costs one IK call.
         """
         roll, pitch, yaw = _quat_to_rpy(quat)
-        t = n_substeps * dt
-        self.heading += cmd.yaw_rate * t
+        self.heading += cmd.yaw_rate * duration
         err = (self.heading - yaw + np.pi) % (2.0 * np.pi) - np.pi
         self.yaw_rate_cmd = float(np.clip(cmd.yaw_rate + self.yaw_gain * err, -2.0, 2.0))
         rp = np.array([roll, pitch])
-        self._level_int = np.clip(self._level_int + self.level_ki * rp * t, -0.35, 0.35)
+        self._level_int = np.clip(self._level_int + self.level_ki * rp * duration, -0.35, 0.35)
         trim = self.level_kp * rp + self._level_int
-        self.phase = (self.phase + cmd.step_freq * t) % 1.0
+        self.phase = (self.phase + cmd.step_freq * duration) % 1.0
         feet = self.foot_targets(cmd, self.phase, trim, roll, pitch)
-        q_end = self.robot.kinematics.inverse(feet).reshape(12)
-        lo, hi = self._ctrl_range
-        q_end = np.clip(q_end, lo, hi)
+        q = self.robot.kinematics.inverse(feet).reshape(12)
+        return np.clip(q, self._lo, self._hi)
+
+    def step(self, cmd: GaitCommand, quat: np.ndarray, n_substeps: int, dt: float) -> np.ndarray:
+        """Targets ``[n_substeps, 12]`` for a block of physics steps, linearly interpolated."""
+        q_end = self.step_target(cmd, quat, n_substeps * dt)
         q_start = q_end if self._last_q is None else self._last_q
         self._last_q = q_end
         alpha = np.arange(1, n_substeps + 1, dtype=float)[:, None] / n_substeps
         return q_start + alpha * (q_end - q_start)
-
-    @property
-    def _ctrl_range(self) -> tuple[np.ndarray, np.ndarray]:
-        rng = self.robot.model.actuator_ctrlrange[self.robot.actuator_ids]
-        return rng[:, 0], rng[:, 1]
 
 
 def command_fields() -> tuple[str, ...]:

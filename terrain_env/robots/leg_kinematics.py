@@ -71,7 +71,7 @@ class LegKinematics:
         return c, s, v, knee_to_foot_ab
 
     def forward(self, q: np.ndarray) -> np.ndarray:
-        """Foot positions ``[..., n_legs, 3]`` in the trunk frame from joint angles of that shape."""
+        """Foot positions ``[..., n_legs, 3]`` in the trunk frame from joint angles, same shape."""
         c, s, v, _ = self._chain(q)
         return self.geometry.hip + _rot_x(v, c[..., 0], s[..., 0])
 
