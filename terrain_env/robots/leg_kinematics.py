@@ -58,6 +58,10 @@ class LegKinematics:
     def __init__(self, geometry: LegGeometry) -> None:
         self.geometry = geometry
         self._d, self._l1, self._l2 = geometry.lengths
+        # the usual layout: thigh offset purely lateral, knee and foot straight below
+        self._planar = bool(np.allclose(geometry.thigh[:, [0, 2]], 0)
+                            and np.allclose(geometry.calf[:, :2], 0)
+                            and np.allclose(geometry.foot[:, :2], 0))
 
     def _chain(self, q: np.ndarray) -> tuple[np.ndarray, ...]:
         """Intermediate vectors of the chain, shared by FK and the Jacobian."""
@@ -94,19 +98,27 @@ class LegKinematics:
     def foot_velocity(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Foot velocities relative to the trunk, in the trunk frame: ``J(q) @ qdot``.
 
-        Written out per column (not ``einsum``) because it runs on every control step.
+        Written out per joint on ``[..., n_legs]`` arrays (no ``einsum``, no stacking of
+        columns) because it runs on every control step over a block of substeps.
         """
-        c, s, v, r2 = self._chain(q)
-        r1 = v - self.geometry.thigh
-        w1 = qdot[..., 1, None] * r1 + qdot[..., 2, None] * r2  # contributions of thigh+calf
-        # ey x w (abduction frame), then Rx(q_hip)
-        vx = w1[..., 2]
-        vz_ab = -w1[..., 0]
-        c0, s0 = c[..., 0], s[..., 0]
-        p_y = v[..., 1] * c0 - v[..., 2] * s0
-        p_z = v[..., 1] * s0 + v[..., 2] * c0
-        qd0 = qdot[..., 0]
-        return np.stack((vx, -vz_ab * s0 - qd0 * p_z, vz_ab * c0 + qd0 * p_y), axis=-1)
+        g = self.geometry
+        if not self._planar:
+            return np.einsum("...ij,...j->...i", self.jacobian(q), qdot)
+        q0, q1, q2 = q[..., 0], q[..., 1], q[..., 2]
+        qd0, qd1, qd2 = qdot[..., 0], qdot[..., 1], qdot[..., 2]
+        q12 = q1 + q2
+        l2c12 = self._l2 * np.cos(q12)
+        l2s12 = self._l2 * np.sin(q12)
+        x_ab = -self._l1 * np.sin(q1) - l2s12
+        z_ab = -self._l1 * np.cos(q1) - l2c12
+        out = np.empty(q.shape)
+        out[..., 0] = z_ab * qd1 - l2c12 * qd2
+        vz_ab = l2s12 * qd2 - x_ab * qd1
+        c0, s0 = np.cos(q0), np.sin(q0)
+        d = g.thigh[:, 1]
+        out[..., 1] = -vz_ab * s0 - qd0 * (d * s0 + z_ab * c0)
+        out[..., 2] = vz_ab * c0 + qd0 * (d * c0 - z_ab * s0)
+        return out
 
     def inverse(self, p: np.ndarray) -> np.ndarray:
         """Joint angles ``[..., n_legs, 3]`` that put the feet at trunk-frame positions ``p``.
