@@ -298,7 +298,7 @@ class QuadrupedEnv(TerrainEnv):
         return {
             "sensors": sensors,
             "terrain": names[ids[4]] if ids[4] >= 0 else None,
-            "terrain_labels": self.arena.label_table[ids[4]],
+            "terrain_labels": self.arena.label_table[ids[4]].copy(),
             "feet_terrain": tuple(names[k] if k >= 0 else None for k in ids[:4]),
             "command": self._task.command.copy(),
             "position": np.array([x, y, z]),
