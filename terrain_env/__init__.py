@@ -1,0 +1,15 @@
+"""terrain-gym: Gymnasium/MuJoCo environments for terrain-aware locomotion.
+
+Importing the package registers the env ids ``terrain_env/Rover-v0`` and
+``terrain_env/Quadruped-v0``.
+"""
+
+from gymnasium.envs.registration import register
+
+__version__ = "0.1.0"
+
+register(
+    id="terrain_env/Rover-v0",
+    entry_point="terrain_env.envs.rover:RoverEnv",
+    max_episode_steps=3000,
+)

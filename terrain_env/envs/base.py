@@ -1,0 +1,157 @@
+"""TerrainEnv: the physics plumbing shared by every robot (arena, stepping, stream, render).
+
+Subclasses own the robot and the task: they name the MJCF, the stream sensors, and implement
+``_apply_action``, ``_extra_channels``, ``_task_step`` and ``_observation``. The base builds the
+MuJoCo model from the robot's MJCF plus the arena of the realised layout, steps the physics
+``frame_skip`` times per control step capturing ``sensordata`` after every substep, and turns
+that block into the noisy sensor stream of ``info["sensors"]``.
+"""
+
+from __future__ import annotations
+
+import zlib
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from terrain_env.sensors.noise import ChannelNoise
+from terrain_env.sensors.stream import SensorStream, sensor_columns
+from terrain_env.terrain.arena import Arena
+from terrain_env.terrain.layout import TerrainLayout, TileMap
+
+RENDER_MODES = ("rgb_array", "human")
+
+
+class TerrainEnv(gym.Env):
+    """Robot + arena + task. See the robot envs for actions, observations and rewards."""
+
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 50}
+
+    #: path of the robot MJCF (set by subclasses)
+    robot_xml: str = ""
+    #: MJCF sensors that form the stream, in order
+    stream_sensors: tuple[str, ...] = ()
+    #: names of stream channels computed in Python, appended after the MJCF ones
+    extra_channels: tuple[str, ...] = ()
+    #: sensor giving the robot's world position (ground-truth labels per substep)
+    position_sensor: str = "true_pos"
+
+    def __init__(
+        self,
+        layout: dict | str | TerrainLayout,
+        frame_skip: int = 8,
+        sensor_noise: bool = True,
+        noise_overrides: dict[str, ChannelNoise] | None = None,
+        texture_seed: int | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+    ):
+        if not isinstance(frame_skip, int | np.integer) or frame_skip < 1:
+            raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode {render_mode!r} not in {RENDER_MODES} or None")
+        self.layout = TerrainLayout.from_spec(layout)
+        self.frame_skip = int(frame_skip)
+        self.sensor_noise = bool(sensor_noise)
+        self.noise_overrides = noise_overrides
+        self.texture_seed = texture_seed
+        self.render_mode = render_mode
+        self.width, self.height = width, height
+        self._renderer = None
+        self._arena_key: tuple | None = None
+        # A first build defines the spaces; reset() rebuilds when the realised layout changes.
+        self._build(self.layout.sample(np.random.default_rng(0)), np.random.default_rng(0))
+
+    # -- model building ----------------------------------------------------------------------
+    def _customise_spec(self, spec: mujoco.MjSpec) -> None:
+        """Hook: change the robot spec before the arena is added (e.g. user options)."""
+
+    def _bind(self) -> None:
+        """Hook: cache ids/addresses after every (re)build."""
+
+    def _build(self, tilemap: TileMap, rng: np.random.Generator) -> None:
+        spec = mujoco.MjSpec.from_file(self.robot_xml)
+        self._customise_spec(spec)
+        self.arena = Arena(tilemap, rng)
+        self.arena.add_to(spec)
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.stream = SensorStream(self.model, self.stream_sensors, self.extra_channels,
+                                   self.sensor_noise, self.noise_overrides)
+        self.sensor_channels: tuple[str, ...] = self.stream.channels
+        cols = sensor_columns(self.model)
+        self._pos_cols = cols[self.position_sensor]
+        self._raw = np.zeros((self.frame_skip, self.model.nsensordata))
+        self._arena_key = tilemap.key()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self._bind()
+
+    def _reset_arena(self) -> None:
+        tilemap = self.layout.sample(self.np_random)
+        if self.texture_seed is None:
+            tex_rng = np.random.default_rng(self.np_random.integers(2**63))
+            self._build(tilemap, tex_rng)
+        elif tilemap.key() != self._arena_key:
+            seed = zlib.crc32(repr(tilemap.key()).encode()) ^ int(self.texture_seed)
+            self._build(tilemap, np.random.default_rng(seed))
+        mujoco.mj_resetData(self.model, self.data)
+
+    # -- properties --------------------------------------------------------------------------
+    @property
+    def dt(self) -> float:
+        """Control period in seconds (``timestep * frame_skip``)."""
+        return self.model.opt.timestep * self.frame_skip
+
+    @property
+    def sensor_rate_hz(self) -> float:
+        """Rate of the sensor stream: one sample per physics substep."""
+        return 1.0 / self.model.opt.timestep
+
+    # -- stepping ----------------------------------------------------------------------------
+    def _check_action(self, action) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64)
+        shape = self.action_space.shape
+        if a.shape != shape:
+            raise ValueError(f"action must have shape {shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action contains NaN or inf: {a.tolist()} (allowed: finite values "
+                             f"in [{self.action_space.low.min()}, {self.action_space.high.max()}])")
+        return np.clip(a, self.action_space.low, self.action_space.high)
+
+    def _simulate(self) -> bool:
+        """Step the physics ``frame_skip`` times into ``self._raw``; False if it blew up."""
+        m, d, raw = self.model, self.data, self._raw
+        for k in range(self.frame_skip):
+            mujoco.mj_step(m, d)
+            raw[k] = d.sensordata
+        return bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
+                    and np.abs(d.qvel).max() < 1e3)
+
+    def _substep_positions(self) -> np.ndarray:
+        """Ground-truth world positions of the robot at each substep of the last block."""
+        return self._raw[:, self._pos_cols]
+
+    # -- rendering ---------------------------------------------------------------------------
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode=...")
+            return None
+        if self._renderer is None:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+            self._renderer = MujocoRenderer(self.model, self.data, width=self.width,
+                                            height=self.height, camera_name="track")
+        return self._renderer.render(self.render_mode)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def _info_common(self) -> dict[str, Any]:
+        return {}

@@ -1,0 +1,274 @@
+"""``terrain_env/Rover-v0``: a Jackal-like skid-steer rover on mixed terrain."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from terrain_env.envs.base import TerrainEnv
+from terrain_env.robots import rover
+from terrain_env.sensors.noise import ChannelNoise
+from terrain_env.sensors.stream import sensor_columns
+from terrain_env.tasks.traverse import (
+    TraverseConfig,
+    VibrationMeter,
+    lane_errors,
+    stanley_yaw_rate,
+)
+from terrain_env.terrain.layout import TerrainLayout
+
+TASKS = ("traverse",)
+ACTION_MODES = ("velocity", "wheels")
+
+# name -> width, in order: the observation vector (observation_structure gives the slices)
+OBS_FIELDS = (
+    ("speed_estimate", 1),  # m/s, mean wheel speed x radius
+    ("speed_command", 1),  # m/s, the rate-limited speed being commanded
+    ("gyro_mean", 3),  # rad/s over the last control step
+    ("acc_mean", 3),  # m/s^2 (gravity included)
+    ("acc_std", 3),  # m/s^2, vibration over the last control step
+    ("roll_pitch", 2),  # rad
+    ("lane_offset", 1),  # m
+    ("heading_error", 1),  # rad
+    ("torque_mean", 4),  # Nm per wheel
+    ("progress", 1),  # fraction of the course done
+)
+
+
+class RoverEnv(TerrainEnv):
+    """Jackal-like rover (17 kg, 4 driven wheels, skid steer) traversing mixed terrain.
+
+    **Action** (``action_mode="velocity"``, default): Box(-1, 1, (2,)), normalised forward
+    speed (x 2 m/s, rate-limited to +1.0 / -1.5 m/s^2) and yaw rate (x 2 rad/s; added to the
+    lane-keeping law when ``lane_assist``). ``action_mode="wheels"``: Box(-1, 1, (2,)), left
+    and right wheel speeds (x 2 m/s), no assist.
+
+    **Observation**: float32 vector, fields in ``observation_structure`` (see ``OBS_FIELDS``),
+    computed from the noisy sensor stream plus the lane offset/heading from localisation.
+
+    **Reward**: see :mod:`terrain_env.tasks.traverse`; every term is in ``info`` as
+    ``reward_<term>`` and they sum to the reward.
+
+    **Info**: ``sensors`` [frame_skip, n_channels] float32 stream (names in
+    ``sensor_channels``, rate ``sensor_rate_hz``), ``terrain`` (material under the chassis),
+    ``terrain_labels`` (roughness, slippage, softness, slope; NaN masked), ``wheels_terrain``,
+    ``wheel_slip`` (m/s, mean |wheel rim speed - ground speed|), ``position``, ``speed``,
+    ``termination`` (None, "finished", "lane_lost", "tipped", "off_arena", "physics_error"),
+    ``physics_error``.
+
+    **Arguments**: ``layout`` (preset name or dict, see ``TerrainLayout``), ``task``,
+    ``action_mode``, ``frame_skip`` (physics 400 Hz, control 400/frame_skip Hz),
+    ``sensor_noise``, ``lane_assist``, ``task_config`` (``TraverseConfig`` or dict),
+    ``texture_seed`` (None: new textures each reset; int: fixed), ``render_mode``.
+
+    Version history: v0 first release.
+    """
+
+    robot_xml = rover.ASSET
+    stream_sensors = rover.STREAM_SENSORS
+    extra_channels = rover.COMMAND_CHANNELS
+
+    def __init__(
+        self,
+        layout: dict | str | TerrainLayout = "sarcevic2023",
+        task: str = "traverse",
+        action_mode: str = "velocity",
+        frame_skip: int = 8,
+        sensor_noise: bool = True,
+        lane_assist: bool = True,
+        task_config: TraverseConfig | dict | None = None,
+        noise_overrides: dict[str, ChannelNoise] | None = None,
+        texture_seed: int | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+    ):
+        if task not in TASKS:
+            raise ValueError(f"unknown task {task!r}; allowed: {list(TASKS)}")
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"unknown action_mode {action_mode!r}; allowed: {list(ACTION_MODES)}")
+        self.task = task
+        self.action_mode = action_mode
+        self.lane_assist = bool(lane_assist) and action_mode == "velocity"
+        if isinstance(task_config, dict):
+            task_config = TraverseConfig(**task_config)
+        self.task_config = task_config or TraverseConfig()
+        super().__init__(layout, frame_skip, sensor_noise, noise_overrides, texture_seed,
+                         render_mode, width, height)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_structure: dict[str, slice] = {}
+        start = 0
+        for name, width_ in OBS_FIELDS:
+            self.observation_structure[name] = slice(start, start + width_)
+            start += width_
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(start,), dtype=np.float32)
+        self._vib = VibrationMeter(round(self.task_config.vibration_window_s * self.sensor_rate_hz))
+        self._v_cmd = 0.0
+        self._last_sensors = np.zeros((frame_skip, len(self.sensor_channels)), np.float32)
+
+    # -- model -------------------------------------------------------------------------------
+    def _bind(self) -> None:
+        m = self.model
+        cols = sensor_columns(m)
+        self._acc_cols = cols["acc"]
+        self._vel_cols = cols["true_vel"]
+        self._wvel_cols = slice(cols["wheel_vel_FL"].start, cols["wheel_vel_RR"].stop)
+        self._trq_cols = slice(cols["torque_FL"].start, cols["torque_RR"].stop)
+        ch = self.stream.channels
+        self._ch = {n: ch.index(n) for n in ("acc_x", "gyro_x", "quat_w", "wheel_vel_FL",
+                                              "torque_FL")}
+        self._wheel_body = [m.body(f"wheel_{w}").id for w in rover.WHEELS]
+        self._chassis = m.body("chassis").id
+        self._wheel_dof = np.array([m.joint(f"wheel_{w}").dofadr[0] for w in rover.WHEELS])
+        self._wheel_load = float(m.body_subtreemass[self._chassis]) * 9.81 / 4
+        self._course_end = float(self.arena.bounds[1]) - self.task_config.finish_margin_m
+
+    def _place_robot(self) -> None:
+        d = self.data
+        x0 = 0.0
+        # above the highest ground under the wheels, so it never starts inside a ramp
+        ground = self.arena.height_at(np.array([-0.2, 0.2]), np.array([0.0, 0.0]))
+        d.qpos[0:3] = [x0, 0.0, 0.15 + float(np.max(ground))]
+        yaw = float(self.np_random.uniform(-0.05, 0.05))
+        d.qpos[3:7] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
+        d.qpos[1] = float(self.np_random.uniform(-0.05, 0.05))
+        mujoco.mj_forward(self.model, d)
+
+    # -- gymnasium API -----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._reset_arena()
+        self._place_robot()
+        self.stream.reset(self.np_random)
+        self._vib.reset()
+        self._v_cmd = 0.0
+        self._last_sensors = np.zeros_like(self._last_sensors)
+        self._raw[:] = self.data.sensordata
+        obs = self._observation(self._last_sensors, 0.0, 0.0)
+        info = self._info(self._last_sensors, 0.0, None)
+        return obs, info
+
+    def step(self, action):
+        a = self._check_action(action)
+        d, cfg, dt = self.data, self.task_config, self.dt
+        x_before = float(d.qpos[0])
+        if self.action_mode == "velocity":
+            target = a[0] * rover.MAX_SPEED
+            self._v_cmd += np.clip(target - self._v_cmd, -rover.DECEL_LIMIT * dt,
+                                   rover.ACCEL_LIMIT * dt)
+            yaw_rate = a[1] * rover.MAX_YAW_RATE
+            if self.lane_assist:
+                e_y, e_psi = lane_errors(cfg, d.qpos[0], d.qpos[1], self._yaw())
+                yaw_rate += stanley_yaw_rate(e_y, e_psi, self._v_cmd)
+            yaw_rate = float(np.clip(yaw_rate, -rover.MAX_YAW_RATE, rover.MAX_YAW_RATE))
+            wheel_target = rover.wheel_speeds(self._v_cmd, yaw_rate)
+        else:
+            left, right = a * rover.MAX_SPEED / rover.WHEEL_RADIUS
+            wheel_target = np.where(rover.LEFT > 0, left, right)
+            self._v_cmd = float(a.mean() * rover.MAX_SPEED)
+            yaw_rate = float((a[1] - a[0]) * rover.MAX_SPEED / rover.EFFECTIVE_TRACK)
+        d.ctrl[:] = wheel_target
+        self._apply_rolling_resistance()
+        ok = self._simulate()
+        raw = self._raw
+        cmd = np.broadcast_to(np.array([self._v_cmd, yaw_rate]), (self.frame_skip, 2))
+        sensors = self.stream.process(raw, cmd)
+        self._last_sensors = sensors
+
+        sub_dt = self.model.opt.timestep
+        terms = {
+            "progress": float(d.qpos[0]) - x_before if ok else 0.0,
+            "vibration": -cfg.vibration_weight * self._vib(raw[:, self._acc_cols], sub_dt),
+            "energy": -cfg.energy_weight * (
+                float(np.sum(np.abs(raw[:, self._wvel_cols] * raw[:, self._trq_cols]))) * sub_dt
+                + cfg.load_power_w * dt),
+            "slip": -cfg.slip_weight * self._slip_speed(raw).sum() * sub_dt,
+        }
+        e_y, e_psi = lane_errors(cfg, d.qpos[0], d.qpos[1], self._yaw()) if ok else (0.0, 0.0)
+        terms["lane"] = -cfg.lane_weight * e_y**2 * dt
+        termination = self._termination(ok, e_y)
+        failed = termination not in (None, "finished")
+        terms["failure"] = -cfg.failure_penalty if failed else 0.0
+        if not ok:
+            terms = {k: (v if k == "failure" else 0.0) for k, v in terms.items()}
+        reward = float(sum(terms.values()))
+        obs = self._observation(sensors, e_y, e_psi) if ok else np.zeros(
+            self.observation_space.shape, np.float32)
+        info = self._info(sensors, float(self._slip_speed(raw).mean()) if ok else 0.0,
+                          termination)
+        info.update({f"reward_{k}": v for k, v in terms.items()})
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, termination is not None, False, info
+
+    # -- task pieces -------------------------------------------------------------------------
+    def _apply_rolling_resistance(self) -> None:
+        """Torque opposing each wheel's rotation: material roll coefficient x static load."""
+        d = self.data
+        wheels = d.xpos[self._wheel_body]
+        lever = self.arena.rolling_at(wheels[:, 0], wheels[:, 1])
+        omega = d.qvel[self._wheel_dof]
+        d.qfrc_applied[self._wheel_dof] = -lever * self._wheel_load * np.tanh(omega / 0.5)
+
+    def _yaw(self) -> float:
+        w, x, y, z = self.data.qpos[3:7]
+        return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+    def _slip_speed(self, raw: np.ndarray) -> np.ndarray:
+        """|mean wheel rim speed - forward ground speed| per substep (m/s)."""
+        rim = raw[:, self._wvel_cols].mean(axis=1) * rover.WHEEL_RADIUS
+        return np.abs(rim - raw[:, self._vel_cols.start])
+
+    def _termination(self, ok: bool, e_y: float) -> str | None:
+        if not ok:
+            return "physics_error"
+        d, cfg = self.data, self.task_config
+        x0, x1, y0, y1 = self.arena.bounds
+        x, y = d.qpos[0], d.qpos[1]
+        if x >= self._course_end:
+            return "finished"
+        if not (x0 <= x <= x1 and y0 <= y <= y1) or d.qpos[2] < -0.5:
+            return "off_arena"
+        up_z = self.data.xmat[self._chassis][8]  # z component of the body's z axis
+        if up_z < np.cos(np.radians(cfg.max_tilt_deg)):
+            return "tipped"
+        if abs(e_y) > cfg.max_lane_offset_m:
+            return "lane_lost"
+        return None
+
+    def _observation(self, s: np.ndarray, e_y: float, e_psi: float) -> np.ndarray:
+        c = self._ch
+        acc = s[:, c["acc_x"]:c["acc_x"] + 3]
+        w, x, y, z = s[-1, c["quat_w"]:c["quat_w"] + 4]
+        roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+        pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
+        wv = s[:, c["wheel_vel_FL"]:c["wheel_vel_FL"] + 4]
+        span = self.arena.bounds[1] - self.arena.bounds[0]
+        return np.concatenate([
+            [wv.mean() * rover.WHEEL_RADIUS, self._v_cmd],
+            s[:, c["gyro_x"]:c["gyro_x"] + 3].mean(axis=0), acc.mean(axis=0), acc.std(axis=0),
+            [roll, pitch, e_y, e_psi],
+            s[:, c["torque_FL"]:c["torque_FL"] + 4].mean(axis=0),
+            [(self.data.qpos[0] - self.arena.bounds[0]) / span],
+        ]).astype(np.float32)
+
+    def _info(self, sensors: np.ndarray, slip: float, termination: str | None) -> dict[str, Any]:
+        d = self.data
+        x, y = float(d.qpos[0]), float(d.qpos[1])
+        wheels = d.xpos[self._wheel_body]
+        wheel_ids = self.arena.material_id_at(wheels[:, 0], wheels[:, 1])
+        names = self.arena.material_names
+        return {
+            "sensors": sensors,
+            "terrain": self.arena.material_at(x, y),
+            "terrain_labels": self.arena.labels_at(x, y),
+            "wheels_terrain": tuple(names[k] if k >= 0 else None for k in wheel_ids),
+            "wheel_slip": slip,
+            "position": np.array([x, y, float(d.qpos[2])]),
+            "speed": float(d.sensordata[self._vel_cols.start]),
+            "termination": termination,
+            "physics_error": termination == "physics_error",
+        }

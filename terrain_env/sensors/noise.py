@@ -1,0 +1,115 @@
+"""Sensor noise: white noise, bias random walk, quantisation, saturation, sample-and-hold.
+
+Figures are data-sheet values of the parts a small rover or quadruped carries (see
+``NOISE_PRESETS``); all of it is vectorised over a block of samples so the per-step cost is a
+handful of numpy calls. MuJoCo's own sensor ``noise`` attribute is metadata only, so noise is
+added here, seeded from the env's ``np_random``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ChannelNoise:
+    """Noise model of one channel (SI units of the channel)."""
+
+    white_std: float = 0.0  # per-sample standard deviation
+    bias_std: float = 0.0  # initial bias drawn per episode
+    bias_walk: float = 0.0  # bias random-walk density, unit / sqrt(s)
+    lsb: float = 0.0  # quantisation step (0 = none)
+    limit: float = np.inf  # saturation at +-limit
+    hold: int = 1  # sample-and-hold factor: a new reading every `hold` physics samples
+
+
+G = 9.80665
+# Data-sheet figures. ADXL345 at +-16 g, 13 bit (3.9 mg/LSB, ~1.5 LSB rms at 400 Hz);
+# ITG-3200 at +-2000 deg/s, 16 bit (0.38 deg/s rms); HMC5883L at +-1.3 Ga, 12 bit, 0.2 uT rms
+# (read at 100 Hz, a quarter of the physics rate).
+NOISE_PRESETS: dict[str, ChannelNoise] = {
+    "acc": ChannelNoise(0.06, 0.05, 0.002, 32 * G / 8192, 16 * G),
+    "gyro": ChannelNoise(np.radians(0.38), np.radians(0.5), np.radians(0.01),
+                         np.radians(4000) / 65536, np.radians(2000)),
+    "mag": ChannelNoise(0.2, 1.0, 0.0, 260.0 / 4096, 130.0, hold=4),
+    "quat": ChannelNoise(0.002),
+    "wheel_pos": ChannelNoise(0.0, 0.0, 0.0, 2 * np.pi / 4096),
+    "wheel_vel": ChannelNoise(0.02, 0.0, 0.0, 0.001),
+    "joint_pos": ChannelNoise(0.0, 0.0, 0.0, 2 * np.pi / 16384),
+    "joint_vel": ChannelNoise(0.02, 0.0, 0.0, 0.001),
+    "torque": ChannelNoise(0.05, 0.0, 0.0, 0.01),
+    "joint_torque": ChannelNoise(0.05, 0.0, 0.0, 0.01),
+    "foot_vel": ChannelNoise(0.0),  # computed from noisy joint encoders, no extra noise
+    "foot_force": ChannelNoise(0.5, 0.0, 0.0, 0.1, 500.0),
+    "cmd": ChannelNoise(),
+}
+
+
+def noise_for(channel: str) -> ChannelNoise:
+    """The preset whose name prefixes ``channel`` (longest match), or no noise."""
+    best = ""
+    for key in NOISE_PRESETS:
+        if channel.startswith(key + "_") and len(key) > len(best):
+            best = key
+    return NOISE_PRESETS[best] if best else ChannelNoise()
+
+
+class SensorNoise:
+    """Applies per-channel noise to ``[n_samples, n_channels]`` blocks, statefully."""
+
+    def __init__(self, channels: Sequence[str], dt: float,
+                 overrides: dict[str, ChannelNoise] | None = None):
+        specs = [(overrides or {}).get(c) or noise_for(c) for c in channels]
+        self.dt = dt
+        f = np.float64
+        self.white = np.array([s.white_std for s in specs], f)
+        self.bias_std = np.array([s.bias_std for s in specs], f)
+        self.walk = np.array([s.bias_walk for s in specs], f) * np.sqrt(dt)
+        self.lsb = np.array([s.lsb for s in specs], f)
+        self.limit = np.array([s.limit for s in specs], f)
+        self.hold = np.array([s.hold for s in specs], np.int64)
+        self._quant = self.lsb > 0
+        self._lsb_safe = np.where(self._quant, self.lsb, 1.0)
+        self._held = np.flatnonzero(self.hold > 1)
+        self._has_walk = bool(np.any(self.walk > 0))
+        self.rng = np.random.default_rng(0)
+        self.bias = np.zeros(len(specs))
+        self.count = 0
+        self._last = np.zeros(len(specs))
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """New episode: new generator, new initial biases."""
+        self.rng = rng
+        self.bias = self.bias_std * rng.standard_normal(len(self.bias_std))
+        self.count = 0
+        self._last = np.zeros_like(self.bias)
+
+    def apply(self, block: np.ndarray) -> np.ndarray:
+        """Noisy copy of ``block`` (float64 in, float64 out)."""
+        n = block.shape[0]
+        noise = self.rng.standard_normal(block.shape) * self.white
+        if self._has_walk:
+            walk = np.cumsum(self.rng.standard_normal(block.shape) * self.walk, axis=0)
+            bias = self.bias + walk
+            self.bias = bias[-1]
+        else:
+            bias = self.bias
+        out = block + bias + noise
+        out = np.where(self._quant, np.round(out / self._lsb_safe) * self._lsb_safe, out)
+        np.clip(out, -self.limit, self.limit, out=out)
+        if self._held.size:  # sample-and-hold: repeat the last fresh reading
+            idx = np.arange(self.count, self.count + n)
+            for c in self._held:
+                h = self.hold[c]
+                fresh = (idx % h) == 0
+                col = out[:, c]
+                src = np.where(fresh, np.arange(n), -1)
+                src = np.maximum.accumulate(src)
+                held = np.where(src >= 0, col[np.maximum(src, 0)], self._last[c])
+                out[:, c] = held
+                self._last[c] = held[-1]
+        self.count += n
+        return out

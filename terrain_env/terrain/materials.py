@@ -1,0 +1,146 @@
+"""Terrain materials: contact physics, surface geometry and labels, one frozen record each.
+
+Every number here is a documented modelling choice (see docs/terrain.md for the measured
+signatures they produce). Contact parameters follow MuJoCo's conventions:
+
+* ``friction`` = (slide, spin, roll). Tiles use condim 4, so MuJoCo applies slide and spin;
+  roll (m) is applied by the robot as a rolling-resistance torque = roll x wheel load.
+* ``solref`` = (time constant s, damping ratio); keep the time constant >= 5 physics steps.
+* ``solimp`` = (dmin, dmax, width m): a low ``dmin`` and a wide ``width`` let a body sink.
+* ``priority = 1`` on every tile so the terrain's values win over the robot's geoms.
+
+Geometry: ``surface="box"`` for flat materials (one cheap box geom per tile), ``"hfield"`` for
+textured ones, sampled at ``hfield_cell_m`` from a height function described by ``pattern``,
+``roughness_rms_m`` and ``roughness_wavelength_m``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+PATTERNS = ("none", "noise", "grooves", "stones", "bricks", "ripples", "ramp")
+NAN = float("nan")
+
+
+@dataclass(frozen=True)
+class TerrainMaterial:
+    """One terrain type: MuJoCo contact parameters, surface geometry, render colour, labels."""
+
+    name: str
+    friction: tuple[float, float, float]
+    solref: tuple[float, float]
+    solimp: tuple[float, float, float]
+    surface: str = "box"
+    pattern: str = "none"
+    roughness_rms_m: float = 0.0
+    roughness_wavelength_m: float = 0.1
+    hfield_cell_m: float = 0.05
+    slope_deg: float = 0.0
+    rgba: tuple[float, float, float, float] = (0.5, 0.5, 0.5, 1.0)
+    # (roughness, slippage, softness, slope); NaN = masked ("X") as in paper 002.
+    labels: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    description: str = ""
+    extra: dict = field(default_factory=dict, compare=False, hash=False)
+
+    def __post_init__(self) -> None:
+        if self.surface not in ("box", "hfield"):
+            raise ValueError(f"material {self.name!r}: surface {self.surface!r} not in box|hfield")
+        if self.pattern not in PATTERNS:
+            raise ValueError(f"material {self.name!r}: pattern {self.pattern!r} not in {PATTERNS}")
+        if self.surface == "box" and self.pattern != "none":
+            raise ValueError(f"material {self.name!r}: pattern {self.pattern!r} needs an hfield")
+        if min(self.friction) < 0 or self.solref[0] <= 0:
+            raise ValueError(f"material {self.name!r}: friction and solref must be positive")
+
+    @property
+    def label_vector(self) -> np.ndarray:
+        """The multi-label vector (roughness, slippage, softness, slope), NaN where masked."""
+        return np.array(self.labels, dtype=np.float32)
+
+
+_STIFF_REF = (0.012, 1.0)
+_STIFF_IMP = (0.95, 0.99, 0.001)
+
+_CATALOG = [
+    TerrainMaterial(
+        "concrete", (0.9, 0.005, 0.001), _STIFF_REF, _STIFF_IMP,
+        rgba=(0.62, 0.62, 0.60, 1), labels=(0, 0, 0, 0), description="concrete / asphalt (flat box: a 0.5 mm hfield adds contact artefacts)",
+    ),
+    TerrainMaterial(
+        "paving_stone", (0.8, 0.005, 0.0015), _STIFF_REF, _STIFF_IMP,
+        surface="hfield", pattern="grooves", roughness_rms_m=0.005, roughness_wavelength_m=0.2,
+        hfield_cell_m=0.025, rgba=(0.55, 0.45, 0.40, 1), labels=(1, 0, 0, 0),
+        description="paving stones, 5 mm joints every 0.2 m",
+    ),
+    TerrainMaterial(
+        "synthetic_track", (0.9, 0.005, 0.002), (0.015, 1.0), (0.8, 0.95, 0.004),
+        rgba=(0.70, 0.25, 0.20, 1), labels=(0, 0, 0, 0), description="synthetic running track",
+    ),
+    TerrainMaterial(
+        "grass", (0.55, 0.005, 0.006), (0.03, 0.7), (0.3, 0.95, 0.02),
+        surface="hfield", pattern="noise", roughness_rms_m=0.006, roughness_wavelength_m=0.3,
+        rgba=(0.25, 0.55, 0.20, 1), labels=(0, 0, 1, 0), description="grass: soft, damped",
+    ),
+    TerrainMaterial(
+        "sand", (0.45, 0.01, 0.02), (0.03, 1.2), (0.1, 0.95, 0.04),
+        surface="box", rgba=(0.86, 0.76, 0.50, 1), labels=(NAN, 1, NAN, NAN),
+        description="loose sand: deep sinkage, high rolling resistance (ripples omitted)",
+    ),
+    TerrainMaterial(
+        "gravel", (0.6, 0.005, 0.004), (0.02, 1.0), _STIFF_IMP,
+        surface="hfield", pattern="noise", roughness_rms_m=0.006, roughness_wavelength_m=0.04,
+        hfield_cell_m=0.02, rgba=(0.50, 0.48, 0.45, 1), labels=(1, 0, 0, 0),
+        description="gravel: 6 mm rms at 4 cm (12 mm gave 1.8 g RMS, far above real rovers)",
+    ),
+    TerrainMaterial(
+        "pebbles", (0.6, 0.005, 0.003), (0.02, 1.0), _STIFF_IMP,
+        surface="hfield", pattern="noise", roughness_rms_m=0.004, roughness_wavelength_m=0.03,
+        hfield_cell_m=0.02, rgba=(0.68, 0.64, 0.58, 1), labels=(1, 0, 0, 0),
+        description="pebbles: 4 mm rms at 3 cm",
+    ),
+    TerrainMaterial(
+        "grass_stone", (0.55, 0.005, 0.005), (0.03, 0.7), (0.3, 0.95, 0.02),
+        surface="hfield", pattern="stones", roughness_rms_m=0.006, roughness_wavelength_m=0.3,
+        hfield_cell_m=0.025, rgba=(0.40, 0.55, 0.30, 1), labels=(1, 0, 1, 0),
+        description="grass with sparse 25 mm stones",
+    ),
+    TerrainMaterial(
+        "snow", (0.25, 0.005, 0.01), (0.03, 1.0), (0.2, 0.95, 0.03),
+        surface="box", rgba=(0.95, 0.96, 0.98, 1), labels=(NAN, 1, NAN, NAN),
+        description="packed snow: slippery, soft (3 mm texture omitted)",
+    ),
+    TerrainMaterial(
+        "ice", (0.05, 0.001, 0.0005), _STIFF_REF, _STIFF_IMP,
+        surface="box", rgba=(0.75, 0.88, 0.97, 1), labels=(0, 1, 0, 0), description="ice",
+    ),
+    TerrainMaterial(
+        "carpet", (0.8, 0.005, 0.004), (0.02, 1.0), (0.6, 0.95, 0.01),
+        surface="box", rgba=(0.45, 0.30, 0.55, 1), labels=(0, 0, 1, 0),
+        description="carpet: soft, high rolling resistance",
+    ),
+    TerrainMaterial(
+        "uneven_bricks", (0.8, 0.005, 0.001), _STIFF_REF, _STIFF_IMP,
+        surface="hfield", pattern="bricks", roughness_rms_m=0.025, roughness_wavelength_m=0.15,
+        hfield_cell_m=0.025, rgba=(0.65, 0.30, 0.22, 1), labels=(1, 0, 0, 0),
+        description="loose bricks, +-25 mm blocks of 0.15 m",
+    ),
+    TerrainMaterial(
+        "slope", (0.8, 0.005, 0.001), _STIFF_REF, _STIFF_IMP,
+        surface="hfield", pattern="ramp", roughness_rms_m=0.0005, roughness_wavelength_m=0.05,
+        slope_deg=12.0, rgba=(0.58, 0.55, 0.50, 1), labels=(0, 0, 0, 1),
+        description="12 deg ramp up then down",
+    ),
+]
+
+MATERIALS: dict[str, TerrainMaterial] = {m.name: m for m in _CATALOG}
+MATERIAL_NAMES: tuple[str, ...] = tuple(MATERIALS)
+
+
+def get_material(name: str) -> TerrainMaterial:
+    """Look a material up by name, with an error listing the allowed names."""
+    try:
+        return MATERIALS[name]
+    except KeyError:
+        raise ValueError(f"unknown material {name!r}; allowed: {list(MATERIAL_NAMES)}") from None
