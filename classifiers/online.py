@@ -158,7 +158,9 @@ class OnlineClassifier:
         m = len(self.classes)
         if self._extractor is not None:
             ends, feats = self._extractor.update(x)
-            return ends, self.clf.proba_from_streaming(feats) if len(ends) else np.zeros((0, m))
+            # one window at a time: a matrix product's rounding depends on its batch size
+            proba = [self.clf.proba_from_streaming(f[None])[0] for f in feats]
+            return ends, np.array(proba).reshape(len(ends), m)
         buf = np.concatenate([self._tail, x])  # the last window - 1 samples, then the new ones
         start0 = self._n - len(self._tail)  # global index of buf[0]
         self._tail = buf[max(len(buf) - (self.window - 1), 0):]
@@ -168,7 +170,8 @@ class OnlineClassifier:
         if len(ends) == 0:
             return ends, np.zeros((0, m))
         idx = (ends - start0)[:, None] + np.arange(-self.window + 1, 1)[None]
-        return ends, self.clf._predict_proba(buf[idx])
+        proba = [self.clf._predict_proba(buf[i][None])[0] for i in idx]
+        return ends, np.array(proba).reshape(len(ends), m)
 
 
 def run_offline(online: OnlineClassifier, stream: np.ndarray,

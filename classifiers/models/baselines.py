@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
+from typing import ClassVar
 
 import numpy as np
 from sklearn.ensemble import RandomForestClassifier
@@ -57,11 +58,17 @@ class _FeatureModel(WindowClassifier):
 
 
 class _SVMModel(_FeatureModel):
+    """RBF SVM; ``max_train_windows`` caps the training set (evenly spaced subset) for speed."""
+
     _transient_state = ("model_",)
 
     def _fit_model(self, Z: np.ndarray, y: np.ndarray) -> None:
         if not self.C > 0:
             raise ValueError(f"C must be > 0, got {self.C!r}")
+        if self.max_train_windows is not None and len(Z) > int(self.max_train_windows):
+            # evenly spaced subset: overlapping windows are near copies, and libsvm is O(n^2)
+            keep = np.linspace(0, len(Z) - 1, int(self.max_train_windows)).round().astype(int)
+            Z, y = Z[keep], y[keep]
         self.train_features_, self.train_labels_ = Z.astype(np.float64), y.astype(np.int64)
         self._after_load()
 
@@ -85,8 +92,10 @@ class SVMFFTClassifier(_SVMModel):
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = (),
                  sensors: Sequence[str] | None = None, C: float = 10.0,
                  gamma: str | float = "scale",
+                 max_train_windows: int | None = None,
                  random_state: int | None = 0):
         super().__init__(sample_rate_hz, channels, sensors, random_state)
+        self.max_train_windows = max_train_windows
         self.C = C
         self.gamma = gamma
 
@@ -101,8 +110,10 @@ class TDFSVMClassifier(_SVMModel):
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = (),
                  sensors: Sequence[str] | None = None, C: float = 10.0,
                  gamma: str | float = "scale",
-                 threshold_scale: float = 0.25, random_state: int | None = 0):
+                 threshold_scale: float = 0.25, max_train_windows: int | None = None,
+                 random_state: int | None = 0):
         super().__init__(sample_rate_hz, channels, sensors, random_state)
+        self.max_train_windows = max_train_windows
         self.C = C
         self.gamma = gamma
         self.threshold_scale = threshold_scale
@@ -116,6 +127,7 @@ class RFTDFClassifier(_FeatureModel):
     """Random forest on all nine time-domain features of every IMU channel."""
 
     _transient_state = ()
+    test_params: ClassVar[dict] = {"n_estimators": 10}
 
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = (),
                  sensors: Sequence[str] | None = None, n_estimators: int = 200,

@@ -14,6 +14,7 @@ mean over all windows.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import ClassVar
 
 import numpy as np
 
@@ -69,6 +70,8 @@ class Bai2019Classifier(WindowClassifier):
     ``loss_curve_`` is the RMS training error after each epoch (paper Fig. 8; set ``alpha=0`` for
     the curve without momentum).
     """
+
+    test_params: ClassVar[dict] = {"epochs": 3, "hidden": 5}  # small: generic test suite
 
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = (),
                  axes: Sequence[str] = ("acc_x", "acc_y", "acc_z"), n_fft: int = 100,

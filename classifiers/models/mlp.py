@@ -13,6 +13,7 @@ better validation error (the paper: scaled conjugate gradient, 20 validation fai
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import ClassVar
 
 import numpy as np
 
@@ -88,6 +89,8 @@ class Sarcevic2023Classifier(WindowClassifier):
     it (the paper's suggestion for terrains not seen in training). Probabilities are the linear
     outputs clipped at 1e-6 and normalised.
     """
+
+    test_params: ClassVar[dict] = {"hidden_sizes": (3,), "restarts": 2, "max_epochs": 5}
 
     def __init__(self, sample_rate_hz: float = 400.0, channels: Sequence[str] = (),
                  features: str = "tdf", sensors: Sequence[str] | None = None,
