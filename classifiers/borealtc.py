@@ -64,8 +64,12 @@ def _run_windows(x: np.ndarray, W: int, H: int) -> np.ndarray:
 
 
 def folds(dataset: Dataset, protocol: str, window_s: float = PAPER_WINDOW_S,
-          hop_s: float = PAPER_HOP_S, n_splits: int = 5, random_state: int = 21):
-    """Yield ``(X_train, y_train, X_test, y_test)`` for each fold of ``protocol``."""
+          hop_s: float = PAPER_HOP_S, n_splits: int = 5, random_state: int = 21,
+          return_groups: bool = False):
+    """Yield ``(X_train, y_train, X_test, y_test)`` for each fold of ``protocol``.
+
+    ``return_groups`` appends the run id of every train and test window.
+    """
     if protocol not in PROTOCOLS:
         raise ValueError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
     rate = dataset.sample_rate_hz
@@ -93,8 +97,10 @@ def folds(dataset: Dataset, protocol: str, window_s: float = PAPER_WINDOW_S,
         def gather(idx):
             X = np.concatenate([units_X[i] for i in idx])
             y = np.concatenate([[units_y[i]] * len(units_X[i]) for i in idx])
-            return X, y
-        yield (*gather(tr), *gather(te))
+            g = np.concatenate([[units_group[i]] * len(units_X[i]) for i in idx])
+            return X, y, g
+        (Xa, ya, ga), (Xb, yb, gb) = gather(tr), gather(te)
+        yield (Xa, ya, Xb, yb, ga, gb) if return_groups else (Xa, ya, Xb, yb)
 
 
 def _stratified_run_folds(run_labels: np.ndarray, n_splits: int, random_state: int):
