@@ -1,0 +1,84 @@
+"""Grid search of trot settings per terrain condition -> policies/scripted/gait_table.json.
+
+For each of paper 002's conditions (layout presets flat, slippery, slope, uneven, soft) and
+each setting (speed factor x step height x step frequency), run the velocity task with a
+constant setting and average the episode return over seeds. The table keeps the best setting
+per condition and the best single setting over all conditions (the blind controller), so it
+shows whether knowing the terrain pays.
+
+    python examples/quadruped_gait_search.py --seeds 2 --seconds 8 --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from policies.scripted.quadruped import CONDITIONS, GAIT_TABLE, GaitSetting
+from terrain_env.envs.quadruped import QuadrupedEnv
+
+SPEED_FACTORS = (0.6, 0.9, 1.2)
+STEP_HEIGHTS = (0.04, 0.07, 0.10)
+STEP_FREQS = (2.5, 3.0, 3.5)
+
+
+def run_episode(args: tuple[str, GaitSetting, int, int]) -> dict:
+    """One episode of a constant setting; return, fall and distance."""
+    layout, setting, seed, steps = args
+    env = QuadrupedEnv(layout=layout, texture_seed=seed)
+    _, info = env.reset(seed=seed)
+    total, fell = 0.0, False
+    for _ in range(steps):
+        _, r, term, trunc, info = env.step(setting.action(info["command"]))
+        total += r
+        if term:
+            fell = info["termination"] in ("tilted", "fell_low", "physics_error")
+            break
+    return {"return": total, "fell": fell, "x": float(info["position"][0])}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--seeds", type=int, default=2)
+    p.add_argument("--seconds", type=float, default=8.0)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", type=Path, default=GAIT_TABLE)
+    a = p.parse_args()
+    steps = int(round(a.seconds / 0.02))
+    grid = [GaitSetting(*s) for s in itertools.product(SPEED_FACTORS, STEP_HEIGHTS, STEP_FREQS)]
+    jobs = [(c, s, seed, steps) for c in CONDITIONS for s in grid for seed in range(a.seeds)]
+    with ProcessPoolExecutor(a.workers) as pool:
+        res = list(pool.map(run_episode, jobs, chunksize=4))
+    ret = np.array([r["return"] for r in res]).reshape(len(CONDITIONS), len(grid), a.seeds)
+    falls = np.array([r["fell"] for r in res]).reshape(ret.shape).mean(axis=2)
+    mean = ret.mean(axis=2)  # [condition, setting]
+    blind = int(np.argmax(mean.sum(axis=0)))
+    table = {"grid": {"speed_factor": SPEED_FACTORS, "step_height": STEP_HEIGHTS,
+                      "step_freq": STEP_FREQS},
+             "episode_s": a.seconds, "seeds": a.seeds, "conditions": {},
+             "blind": {**grid[blind].__dict__, "returns": {}}}
+    print("| condition | best speed factor | step height m | step freq Hz | return | falls |"
+          " blind return | blind falls |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for i, c in enumerate(CONDITIONS):
+        b = int(np.argmax(mean[i]))
+        table["conditions"][c] = {**grid[b].__dict__, "return": float(mean[i, b]),
+                                  "fall_rate": float(falls[i, b])}
+        table["blind"]["returns"][c] = float(mean[i, blind])
+        s = grid[b]
+        print(f"| {c} | {s.speed_factor} | {s.step_height} | {s.step_freq} | {mean[i, b]:.2f} |"
+              f" {falls[i, b]:.0%} | {mean[i, blind]:.2f} | {falls[i, blind]:.0%} |")
+    oracle, blind_total = mean.max(axis=1).sum(), mean[:, blind].sum()
+    table["oracle_total"], table["blind_total"] = float(oracle), float(blind_total)
+    print(f"blind setting {grid[blind]}: total {blind_total:.2f}; oracle total {oracle:.2f} "
+          f"(+{oracle - blind_total:.2f})")
+    a.out.write_text(json.dumps(table, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
