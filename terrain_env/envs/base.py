@@ -22,6 +22,8 @@ from terrain_env.terrain.arena import Arena
 from terrain_env.terrain.layout import TerrainLayout, TileMap
 
 RENDER_MODES = ("rgb_array", "human")
+_BADQPOS, _BADQVEL, _BADQACC = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                mujoco.mjtWarning.mjWARN_BADQACC)
 
 
 class TerrainEnv(gym.Env):
@@ -85,6 +87,9 @@ class TerrainEnv(gym.Env):
         cols = sensor_columns(self.model)
         self._pos_cols = cols[self.position_sensor]
         self._raw = np.zeros((self.frame_skip, self.model.nsensordata))
+        # cached views: attribute access on MjData builds a new array object each time
+        self._sd, self._qpos, self._qvel = self.data.sensordata, self.data.qpos, self.data.qvel
+        self._bad_qacc = 0
         self._arena_key = tilemap.key()
         if self._renderer is not None:
             self._renderer.close()
@@ -100,6 +105,7 @@ class TerrainEnv(gym.Env):
             seed = zlib.crc32(repr(tilemap.key()).encode()) ^ int(self.texture_seed)
             self._build(tilemap, np.random.default_rng(seed))
         mujoco.mj_resetData(self.model, self.data)
+        self._bad_qacc = 0
 
     # -- properties --------------------------------------------------------------------------
     @property
@@ -118,19 +124,25 @@ class TerrainEnv(gym.Env):
         shape = self.action_space.shape
         if a.shape != shape:
             raise ValueError(f"action must have shape {shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a.sum()):
             raise ValueError(f"action contains NaN or inf: {a.tolist()} (allowed: finite values "
                              f"in [{self.action_space.low.min()}, {self.action_space.high.max()}])")
         return np.clip(a, self.action_space.low, self.action_space.high)
 
     def _simulate(self) -> bool:
         """Step the physics ``frame_skip`` times into ``self._raw``; False if it blew up."""
-        m, d, raw = self.model, self.data, self._raw
+        m, d, raw, sd, step = self.model, self.data, self._raw, self._sd, mujoco.mj_step
         for k in range(self.frame_skip):
-            mujoco.mj_step(m, d)
-            raw[k] = d.sensordata
-        return bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()
-                    and np.abs(d.qvel).max() < 1e3)
+            step(m, d)
+            raw[k] = sd
+        v = float(np.dot(self._qvel, self._qvel))  # NaN propagates; one call checks both
+        # MuJoCo resets the state itself on a bad acceleration: count that as a blow-up too
+        w = d.warning
+        bad = w[_BADQPOS].number + w[_BADQVEL].number + w[_BADQACC].number
+        if bad != self._bad_qacc:
+            self._bad_qacc = bad
+            return False
+        return v < 1e6 and bool(np.isfinite(self._qpos.sum()))
 
     def _substep_positions(self) -> np.ndarray:
         """Ground-truth world positions of the robot at each substep of the last block."""
@@ -141,12 +153,17 @@ class TerrainEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode=...")
             return None
-        if self._renderer is None:
-            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+        if self.render_mode == "human":
+            if self._renderer is None:
+                from mujoco import viewer
 
-            self._renderer = MujocoRenderer(self.model, self.data, width=self.width,
-                                            height=self.height, camera_name="track")
-        return self._renderer.render(self.render_mode)
+                self._renderer = viewer.launch_passive(self.model, self.data)
+            self._renderer.sync()
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+        self._renderer.update_scene(self.data, camera="track")
+        return self._renderer.render()
 
     def close(self) -> None:
         if self._renderer is not None:

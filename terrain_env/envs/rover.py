@@ -21,6 +21,7 @@ from terrain_env.tasks.traverse import (
 from terrain_env.terrain.layout import TerrainLayout
 
 TASKS = ("traverse",)
+OBS_BOUND = 1000.0
 ACTION_MODES = ("velocity", "wheels")
 
 # name -> width, in order: the observation vector (observation_structure gives the slices)
@@ -104,7 +105,9 @@ class RoverEnv(TerrainEnv):
         for name, width_ in OBS_FIELDS:
             self.observation_structure[name] = slice(start, start + width_)
             start += width_
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(start,), dtype=np.float32)
+        # finite bounds (every field is far inside them; check_env warns on infinite ones)
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(start,),
+                                            dtype=np.float32)
         self._vib = VibrationMeter(round(self.task_config.vibration_window_s * self.sensor_rate_hz))
         self._v_cmd = 0.0
         self._last_sensors = np.zeros((frame_skip, len(self.sensor_channels)), np.float32)
@@ -123,8 +126,12 @@ class RoverEnv(TerrainEnv):
         self._wheel_body = [m.body(f"wheel_{w}").id for w in rover.WHEELS]
         self._chassis = m.body("chassis").id
         self._wheel_dof = np.array([m.joint(f"wheel_{w}").dofadr[0] for w in rover.WHEELS])
+        self._probe_bodies = np.array([*self._wheel_body, self._chassis])
         self._wheel_load = float(m.body_subtreemass[self._chassis]) * 9.81 / 4
         self._course_end = float(self.arena.bounds[1]) - self.task_config.finish_margin_m
+        self._x_start = float(self.arena.bounds[0])
+        self._span = float(self.arena.bounds[1] - self.arena.bounds[0])
+        self._obs_buf = np.zeros(sum(w for _, w in OBS_FIELDS), np.float32)
 
     def _place_robot(self) -> None:
         d = self.data
@@ -143,10 +150,11 @@ class RoverEnv(TerrainEnv):
         self._reset_arena()
         self._place_robot()
         self.stream.reset(self.np_random)
-        self._vib.reset()
+        self._vib.reset(self.data.sensordata[self._acc_cols])
         self._v_cmd = 0.0
         self._last_sensors = np.zeros_like(self._last_sensors)
         self._raw[:] = self.data.sensordata
+        self._apply_rolling_resistance()  # also fills the terrain ids for info
         obs = self._observation(self._last_sensors, 0.0, 0.0)
         info = self._info(self._last_sensors, 0.0, None)
         return obs, info
@@ -179,13 +187,14 @@ class RoverEnv(TerrainEnv):
         self._last_sensors = sensors
 
         sub_dt = self.model.opt.timestep
+        slip = self._slip_speed(raw)
         terms = {
             "progress": float(d.qpos[0]) - x_before if ok else 0.0,
             "vibration": -cfg.vibration_weight * self._vib(raw[:, self._acc_cols], sub_dt),
             "energy": -cfg.energy_weight * (
                 float(np.sum(np.abs(raw[:, self._wvel_cols] * raw[:, self._trq_cols]))) * sub_dt
                 + cfg.load_power_w * dt),
-            "slip": -cfg.slip_weight * self._slip_speed(raw).sum() * sub_dt,
+            "slip": -cfg.slip_weight * float(slip.sum()) * sub_dt,
         }
         e_y, e_psi = lane_errors(cfg, d.qpos[0], d.qpos[1], self._yaw()) if ok else (0.0, 0.0)
         terms["lane"] = -cfg.lane_weight * e_y**2 * dt
@@ -197,8 +206,7 @@ class RoverEnv(TerrainEnv):
         reward = float(sum(terms.values()))
         obs = self._observation(sensors, e_y, e_psi) if ok else np.zeros(
             self.observation_space.shape, np.float32)
-        info = self._info(sensors, float(self._slip_speed(raw).mean()) if ok else 0.0,
-                          termination)
+        info = self._info(sensors, float(slip.mean()) if ok else 0.0, termination)
         info.update({f"reward_{k}": v for k, v in terms.items()})
         if self.render_mode == "human":
             self.render()
@@ -206,12 +214,17 @@ class RoverEnv(TerrainEnv):
 
     # -- task pieces -------------------------------------------------------------------------
     def _apply_rolling_resistance(self) -> None:
-        """Torque opposing each wheel's rotation: material roll coefficient x static load."""
+        """Torque opposing each wheel's rotation: material roll coefficient x static load.
+
+        Also caches the material ids under the wheels and the chassis for ``info``.
+        """
         d = self.data
-        wheels = d.xpos[self._wheel_body]
-        lever = self.arena.rolling_at(wheels[:, 0], wheels[:, 1])
+        pts = d.xpos[self._probe_bodies]  # 4 wheels + chassis
+        self._ids = ids = self.arena.tilemap.material_ids_fast(pts[:, 0].tolist(),
+                                                               pts[:, 1].tolist())
+        lever = self.arena.rolling_table[ids[:4]]
         omega = d.qvel[self._wheel_dof]
-        d.qfrc_applied[self._wheel_dof] = -lever * self._wheel_load * np.tanh(omega / 0.5)
+        d.qfrc_applied[self._wheel_dof] = -lever * self._wheel_load * np.tanh(omega * 2.0)
 
     def _yaw(self) -> float:
         w, x, y, z = self.data.qpos[3:7]
@@ -241,33 +254,35 @@ class RoverEnv(TerrainEnv):
 
     def _observation(self, s: np.ndarray, e_y: float, e_psi: float) -> np.ndarray:
         c = self._ch
-        acc = s[:, c["acc_x"]:c["acc_x"] + 3]
-        w, x, y, z = s[-1, c["quat_w"]:c["quat_w"] + 4]
+        mean = s.mean(axis=0)
+        a0, g0, q0, w0, t0 = c["acc_x"], c["gyro_x"], c["quat_w"], c["wheel_vel_FL"], \
+            c["torque_FL"]
+        w, x, y, z = s[-1, q0:q0 + 4]
         roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-        pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
-        wv = s[:, c["wheel_vel_FL"]:c["wheel_vel_FL"] + 4]
-        span = self.arena.bounds[1] - self.arena.bounds[0]
-        return np.concatenate([
-            [wv.mean() * rover.WHEEL_RADIUS, self._v_cmd],
-            s[:, c["gyro_x"]:c["gyro_x"] + 3].mean(axis=0), acc.mean(axis=0), acc.std(axis=0),
-            [roll, pitch, e_y, e_psi],
-            s[:, c["torque_FL"]:c["torque_FL"] + 4].mean(axis=0),
-            [(self.data.qpos[0] - self.arena.bounds[0]) / span],
-        ]).astype(np.float32)
+        pitch = np.arcsin(min(max(2 * (w * y - z * x), -1.0), 1.0))
+        obs = self._obs_buf
+        obs[0] = mean[w0:w0 + 4].mean() * rover.WHEEL_RADIUS
+        obs[1] = self._v_cmd
+        obs[2:5] = mean[g0:g0 + 3]
+        obs[5:8] = mean[a0:a0 + 3]
+        obs[8:11] = s[:, a0:a0 + 3].std(axis=0)
+        obs[11:15] = (roll, pitch, e_y, e_psi)
+        obs[15:19] = mean[t0:t0 + 4]
+        obs[19] = (self.data.qpos[0] - self._x_start) / self._span
+        return np.clip(obs, -OBS_BOUND, OBS_BOUND)
 
     def _info(self, sensors: np.ndarray, slip: float, termination: str | None) -> dict[str, Any]:
         d = self.data
-        x, y = float(d.qpos[0]), float(d.qpos[1])
-        wheels = d.xpos[self._wheel_body]
-        wheel_ids = self.arena.material_id_at(wheels[:, 0], wheels[:, 1])
         names = self.arena.material_names
+        ids = self._ids
+        body = int(ids[4])
         return {
             "sensors": sensors,
-            "terrain": self.arena.material_at(x, y),
-            "terrain_labels": self.arena.labels_at(x, y),
-            "wheels_terrain": tuple(names[k] if k >= 0 else None for k in wheel_ids),
+            "terrain": names[body] if body >= 0 else None,
+            "terrain_labels": self.arena.label_table[body].copy(),
+            "wheels_terrain": tuple(names[k] if k >= 0 else None for k in ids[:4]),
             "wheel_slip": slip,
-            "position": np.array([x, y, float(d.qpos[2])]),
+            "position": d.qpos[:3].copy(),
             "speed": float(d.sensordata[self._vel_cols.start]),
             "termination": termination,
             "physics_error": termination == "physics_error",

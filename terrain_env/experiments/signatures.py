@@ -3,7 +3,8 @@
 Drives the rover straight (lane assist on) over a single-material course and reports
 vibration RMS (accelerometer minus its 0.1 s moving average, i.e. gravity and slow motion
 removed), sinkage (deepest wheel penetration into the ground), wheel slip (from standstill,
-so the start counts) and power. ``lane_assist=False`` drives straight: turning a skid-steer
+so the start counts) and power, following the traverse task's winding lane by default
+(``lane_assist=True``). ``lane_assist=False`` drives straight: turning a skid-steer
 rover scrubs its wheels sideways, which dominates vibration on high-friction ground.
 """
 
@@ -40,7 +41,7 @@ def high_pass_rms(acc: np.ndarray, window: int) -> float:
 
 
 def measure_material(material: str, speed: float = 1.0, seconds: float = 6.0, seed: int = 0,
-                     sensor_noise: bool = True, lane_assist: bool = False) -> dict[str, float]:
+                     sensor_noise: bool = True, lane_assist: bool = True) -> dict[str, float]:
     """Signature of one material at ``speed`` m/s (after a 1.5 s settle)."""
     length = speed * seconds + 4.0
     env = RoverEnv(layout={"kind": "stripes", "materials": [material], "length_m": length},
@@ -81,7 +82,8 @@ def measure_all(materials: Sequence[str] = MATERIAL_NAMES, **kw) -> list[dict[st
 
 
 def markdown_table(rows: list[dict[str, float]]) -> str:
-    head = "| material | vibration RMS (m/s^2) | sinkage (mm) | slip (m/s) | speed (m/s) | power (W) |"
+    head = ("| material | vibration RMS (m/s^2) | sinkage (mm) | slip (m/s) | speed (m/s) "
+            "| power (W) |")
     lines = [head, "| --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         lines.append(f"| {r['material']} | {r['vibration_rms']:.3f} | {r['sinkage_mm']:.2f} | "

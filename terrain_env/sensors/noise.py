@@ -71,14 +71,19 @@ class SensorNoise:
         self.lsb = np.array([s.lsb for s in specs], f)
         self.limit = np.array([s.limit for s in specs], f)
         self.hold = np.array([s.hold for s in specs], np.int64)
-        self._quant = self.lsb > 0
-        self._lsb_safe = np.where(self._quant, self.lsb, 1.0)
-        self._held = np.flatnonzero(self.hold > 1)
+        self._qcols = np.flatnonzero(self.lsb > 0)
+        self._lsb_q = self.lsb[self._qcols]
+        self._inv_lsb_q = 1.0 / self._lsb_q
+        self._finite_limit = bool(np.isfinite(self.limit).any())
+        self._holds = {int(h): np.flatnonzero(self.hold == h) for h in set(self.hold.tolist())
+                       if h > 1}
         self._has_walk = bool(np.any(self.walk > 0))
         self.rng = np.random.default_rng(0)
         self.bias = np.zeros(len(specs))
         self.count = 0
         self._last = np.zeros(len(specs))
+        self._pool = np.zeros((2, 0, len(specs)))
+        self._pool_pos = 0
 
     def reset(self, rng: np.random.Generator) -> None:
         """New episode: new generator, new initial biases."""
@@ -86,30 +91,44 @@ class SensorNoise:
         self.bias = self.bias_std * rng.standard_normal(len(self.bias_std))
         self.count = 0
         self._last = np.zeros_like(self.bias)
+        self._pool = np.zeros((2, 0, len(self.white)))
+        self._pool_pos = 0
+
+    def _draw(self, n: int) -> np.ndarray:
+        """[2, n, C] standard normals, drawn ahead in chunks (same stream as drawing per call
+        only in distribution; deterministic for a seed either way)."""
+        if self._pool_pos + n > self._pool.shape[1]:
+            size = max(n, 4096)
+            self._pool = self.rng.standard_normal((2, size, len(self.white)))
+            self._pool_pos = 0
+        out = self._pool[:, self._pool_pos:self._pool_pos + n]
+        self._pool_pos += n
+        return out
 
     def apply(self, block: np.ndarray) -> np.ndarray:
         """Noisy copy of ``block`` (float64 in, float64 out)."""
         n = block.shape[0]
-        noise = self.rng.standard_normal(block.shape) * self.white
+        draws = self._draw(n)
+        out = block + draws[0] * self.white
         if self._has_walk:
-            walk = np.cumsum(self.rng.standard_normal(block.shape) * self.walk, axis=0)
-            bias = self.bias + walk
-            self.bias = bias[-1]
+            walk = np.cumsum(draws[1] * self.walk, axis=0)
+            walk += self.bias
+            out += walk
+            self.bias = walk[-1]
         else:
-            bias = self.bias
-        out = block + bias + noise
-        out = np.where(self._quant, np.round(out / self._lsb_safe) * self._lsb_safe, out)
-        np.clip(out, -self.limit, self.limit, out=out)
-        if self._held.size:  # sample-and-hold: repeat the last fresh reading
-            idx = np.arange(self.count, self.count + n)
-            for c in self._held:
-                h = self.hold[c]
-                fresh = (idx % h) == 0
-                col = out[:, c]
-                src = np.where(fresh, np.arange(n), -1)
-                src = np.maximum.accumulate(src)
-                held = np.where(src >= 0, col[np.maximum(src, 0)], self._last[c])
-                out[:, c] = held
-                self._last[c] = held[-1]
+            out += self.bias
+        q = self._qcols
+        out[:, q] = np.round(out[:, q] * self._inv_lsb_q) * self._lsb_q
+        if self._finite_limit:
+            np.clip(out, -self.limit, self.limit, out=out)
+        for h, cols in self._holds.items():  # sample-and-hold: repeat the last fresh reading
+            phase = (self.count + np.arange(n)) % h
+            src = np.maximum.accumulate(np.where(phase == 0, np.arange(n), -1))
+            held = out[np.maximum(src, 0)][:, cols]
+            stale = src < 0
+            if stale.any():
+                held[stale] = self._last[cols]
+            out[:, cols] = held
+            self._last[cols] = held[-1]
         self.count += n
         return out

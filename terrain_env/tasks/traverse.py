@@ -62,21 +62,22 @@ def stanley_yaw_rate(e_y: float, e_psi: float, speed: float, gain: float = 2.0,
 
 
 class VibrationMeter:
-    """Sum of |a - a_avg|^2 dt over a block, with a causal moving average carried across blocks."""
+    """Sum of |a - a_avg|^2 dt over a block; a_avg is a causal moving average of ``window``
+    samples carried across blocks (started from the reading at reset, not from zero)."""
 
     def __init__(self, window: int):
         self.window = max(int(window), 1)
-        self.history = np.zeros((0, 3))
+        self.history = np.zeros((self.window, 3))
 
-    def reset(self) -> None:
-        self.history = np.zeros((0, 3))
+    def reset(self, acc0: np.ndarray | None = None) -> None:
+        self.history = np.tile(np.zeros(3) if acc0 is None else acc0, (self.window, 1))
 
     def __call__(self, acc: np.ndarray, dt: float) -> float:
+        w = self.window
         seq = np.concatenate([self.history, acc])
-        c = np.cumsum(np.concatenate([np.zeros((1, 3)), seq]), axis=0)
-        n = len(seq)
-        ends = np.arange(n - len(acc) + 1, n + 1)
-        starts = np.maximum(ends - self.window, 0)
-        avg = (c[ends] - c[starts]) / (ends - starts)[:, None]
-        self.history = seq[-self.window:]
-        return float(np.sum((acc - avg) ** 2) * dt)
+        c = np.cumsum(seq, axis=0)
+        # mean of the w samples ending at each block sample (inclusive): c[j] - c[j - w]
+        avg = (c[w:] - c[: len(acc)]) / w
+        self.history = seq[-w:]
+        d = acc - avg
+        return float(np.einsum("ij,ij->", d, d) * dt)

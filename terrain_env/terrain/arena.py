@@ -20,6 +20,7 @@ from terrain_env.terrain.materials import TerrainMaterial, get_material
 
 BOX_HALF_THICKNESS = 0.05
 HFIELD_BASE = 0.05
+TILE_GROUP = 2  # geom group of the ground tiles (robots use 0, 1, 3)
 
 
 class Arena:
@@ -78,6 +79,7 @@ class Arena:
                 geom.priority = 1
                 geom.condim = 4
                 geom.rgba = list(mat.rgba)
+                geom.group = TILE_GROUP
 
     # -- queries -----------------------------------------------------------------------------
     @property

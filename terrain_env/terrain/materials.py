@@ -92,7 +92,7 @@ _CATALOG = [
         "gravel", (0.6, 0.005, 0.004), (0.02, 1.0), _STIFF_IMP,
         surface="hfield", pattern="noise", roughness_rms_m=0.006, roughness_wavelength_m=0.04,
         hfield_cell_m=0.02, rgba=(0.50, 0.48, 0.45, 1), labels=(1, 0, 0, 0),
-        description="gravel: 6 mm rms at 4 cm (12 mm gave 1.8 g RMS, far above real rovers)",
+        description="gravel: 6 mm rms at 4 cm (12 mm gave 1.8 g RMS: too harsh)",
     ),
     TerrainMaterial(
         "pebbles", (0.6, 0.005, 0.003), (0.02, 1.0), _STIFF_IMP,

@@ -1,0 +1,97 @@
+"""Benchmark: env.step throughput against bare mj_step physics of the same model.
+
+For each case the env drives the same course; its ctrl/applied-force sequence is replayed on
+a fresh MjData with a plain ``mj_step`` loop, so both sides integrate the same trajectory.
+Ratio = env physics-steps/s / bare physics-steps/s, both measured in this one process.
+
+    python bench/env_step.py [--steps 1500] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import mujoco
+import numpy as np
+
+
+def bench_env(make, action_fn, steps: int, repeats: int) -> dict:
+    env = make()
+    best_env, best_bare = np.inf, np.inf
+    for r in range(repeats):
+        env.reset(seed=r)
+        u = env.unwrapped
+        m = u.model
+        start_state = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
+        mujoco.mj_getState(m, u.data, start_state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        ctrls, forces = [], []
+        t0 = time.perf_counter()
+        n = 0
+        for i in range(steps):
+            _, _, term, trunc, _ = env.step(action_fn(i))
+            n += 1
+            ctrls.append(u.data.ctrl.copy())
+            forces.append(u.data.qfrc_applied.copy())
+            if term or trunc:
+                break
+        t_env = time.perf_counter() - t0
+        d = mujoco.MjData(m)
+        mujoco.mj_setState(m, d, start_state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        t0 = time.perf_counter()
+        for c, f in zip(ctrls, forces, strict=True):
+            d.ctrl[:] = c
+            d.qfrc_applied[:] = f
+            for _ in range(u.frame_skip):
+                mujoco.mj_step(m, d)
+        t_bare = time.perf_counter() - t0
+        best_env = min(best_env, t_env / n)
+        best_bare = min(best_bare, t_bare / n)
+    env.close()
+    fs = u.frame_skip
+    return {"env_step_us": best_env * 1e6, "bare_us": best_bare * 1e6,
+            "env_physics_hz": fs / best_env, "bare_physics_hz": fs / best_bare,
+            "ratio": best_bare / best_env}
+
+
+def cases():
+    import gymnasium as gym
+
+    import terrain_env  # noqa: F401
+
+    out = {
+        "rover sarcevic2023 (gym.make, 1 m/s)": (
+            lambda: gym.make("terrain_env/Rover-v0", layout="sarcevic2023"),
+            lambda i: np.array([0.5, 0.0], np.float32)),
+        "rover sarcevic2023 (unwrapped)": (
+            lambda: gym.make("terrain_env/Rover-v0", layout="sarcevic2023").unwrapped,
+            lambda i: np.array([0.5, 0.0], np.float32)),
+    }
+    if "terrain_env/Quadruped-v0" in gym.registry:
+        rng = np.random.default_rng(0)
+        out["quadruped flat (gait mode)"] = (
+            lambda: gym.make("terrain_env/Quadruped-v0", layout="flat", action_mode="gait"),
+            lambda i: np.array([0.5, 0, 0, 0, 0, 0], np.float32))
+        out["quadruped flat (joints mode)"] = (
+            lambda: gym.make("terrain_env/Quadruped-v0", layout="flat", action_mode="joints"),
+            lambda i: (0.05 * rng.standard_normal(12)).astype(np.float32))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=1500)
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    print(f"machine: {platform.processor() or platform.machine()}, python "
+          f"{platform.python_version()}, mujoco {mujoco.__version__}")
+    print("| case | env.step (us) | bare physics per control step (us) | ratio |")
+    print("| --- | --- | --- | --- |")
+    for name, (make, act) in cases().items():
+        r = bench_env(make, act, args.steps, args.repeats)
+        print(f"| {name} | {r['env_step_us']:.0f} | {r['bare_us']:.0f} | {r['ratio']:.2f} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,119 @@
+"""The demo: drive the rover at a constant speed over a stripe course and show the signatures.
+
+Prints, per material, vibration RMS (accelerometer minus its 0.1 s moving average), mean
+sinkage and mean wheel slip, and writes ``imu_trace.png`` (the IMU trace coloured by the true
+terrain) and ``signatures.csv`` under ``out_dir``.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from pathlib import Path
+
+import numpy as np
+
+from terrain_env.envs.rover import RoverEnv
+from terrain_env.experiments.signatures import high_pass_rms, wheel_penetration
+from terrain_env.robots import rover as rover_robot
+
+
+def drive(layout: str = "sarcevic2023", speed: float = 1.0, seed: int = 0) -> dict:
+    """One constant-speed run; per-substep accelerometer, per-step terrain, sinkage, slip."""
+    env = RoverEnv(layout=layout)
+    env.reset(seed=seed)
+    ch = env.sensor_channels
+    acc_i = [ch.index(f"acc_{k}") for k in "xyz"]
+    a = np.array([speed / rover_robot.MAX_SPEED, 0.0])
+    acc, terrain, sink, slip, xs = [], [], [], [], []
+    for _ in range(env.spec.max_episode_steps if env.spec else 5000):
+        _, _, term, _, info = env.step(a)
+        acc.append(info["sensors"][:, acc_i])
+        terrain.append(info["terrain"])
+        sink.append(wheel_penetration(env))
+        slip.append(info["wheel_slip"])
+        xs.append(info["position"][0])
+        if term:
+            break
+    env.close()
+    return {"acc": np.stack(acc), "terrain": terrain, "sinkage": np.array(sink),
+            "slip": np.array(slip), "x": np.array(xs), "dt": env.dt,
+            "rate": env.sensor_rate_hz, "termination": info["termination"]}
+
+
+def summarise(run: dict) -> list[dict]:
+    rows = []
+    terrain = np.array(run["terrain"], dtype=object)
+    window = int(0.1 * run["rate"])
+    for mat in dict.fromkeys(run["terrain"]):
+        if mat is None:
+            continue
+        sel = np.flatnonzero(terrain == mat)[25:]  # skip the transition into the stripe
+        if sel.size < 10:
+            continue
+        rows.append({
+            "material": mat,
+            "vibration_rms": high_pass_rms(run["acc"][sel].reshape(-1, 3).astype(float), window),
+            "sinkage_mm": 1000 * float(run["sinkage"][sel].mean()),
+            "slip_m_s": float(run["slip"][sel].mean()),
+        })
+    return rows
+
+
+def plot_trace(run: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from terrain_env.terrain.materials import get_material
+
+    acc = run["acc"]  # [steps, substeps, 3]
+    t = np.arange(acc.shape[0] * acc.shape[1]) / run["rate"]
+    fig, ax = plt.subplots(figsize=(11, 4))
+    for k, name in enumerate("xyz"):
+        ax.plot(t, acc[:, :, k].ravel(), lw=0.4, label=f"acc_{name}")
+    terr = run["terrain"]
+    start = 0
+    for i in range(1, len(terr) + 1):
+        if i == len(terr) or terr[i] != terr[start]:
+            if terr[start] is not None:
+                ax.axvspan(start * run["dt"], i * run["dt"], alpha=0.3,
+                           color=get_material(terr[start]).rgba[:3], lw=0)
+                ax.text((start + i) / 2 * run["dt"], ax.get_ylim()[1] * 0.95, terr[start],
+                        ha="center", va="top", fontsize=8)
+            start = i
+    ax.set(xlabel="time (s)", ylabel="acceleration (m/s^2)",
+           title="Rover IMU over the course, shaded by true terrain")
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    tmp = path.with_suffix(".tmp")
+    with open(tmp, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, path)
+
+
+def run_demo(out_dir: str | Path = "runs/demo", layout: str = "sarcevic2023",
+             speed: float = 1.0, seed: int = 0) -> list[dict]:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    run = drive(layout, speed, seed)
+    rows = summarise(run)
+    print(f"Rover at {speed} m/s over '{layout}' (seed {seed}), ended: {run['termination']}")
+    print(f"{'material':<16} {'vib RMS m/s^2':>14} {'sinkage mm':>11} {'slip m/s':>9}")
+    for r in rows:
+        print(f"{r['material']:<16} {r['vibration_rms']:>14.3f} {r['sinkage_mm']:>11.2f} "
+              f"{r['slip_m_s']:>9.3f}")
+    write_csv(rows, out / "signatures.csv")
+    plot_trace(run, out / "imu_trace.png")
+    print(f"wrote {out / 'signatures.csv'} and {out / 'imu_trace.png'}")
+    return rows
