@@ -66,7 +66,8 @@ _STIFF_IMP = (0.95, 0.99, 0.001)
 _CATALOG = [
     TerrainMaterial(
         "concrete", (0.9, 0.005, 0.001), _STIFF_REF, _STIFF_IMP,
-        rgba=(0.62, 0.62, 0.60, 1), labels=(0, 0, 0, 0), description="concrete / asphalt (flat box: a 0.5 mm hfield adds contact artefacts)",
+        rgba=(0.62, 0.62, 0.60, 1), labels=(0, 0, 0, 0),
+        description="concrete / asphalt (flat box: a 0.5 mm hfield adds contact artefacts)",
     ),
     TerrainMaterial(
         "paving_stone", (0.8, 0.005, 0.0015), _STIFF_REF, _STIFF_IMP,
