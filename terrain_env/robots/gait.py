@@ -13,6 +13,7 @@ the substeps: the position actuators see a smooth ramp at the cost of one IK cal
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -47,17 +48,21 @@ GAIT_RANGES: dict[str, tuple[float, float]] = {
 GAIT_ACTION_FIELDS: tuple[str, ...] = tuple(GAIT_RANGES)
 
 
+_LO = np.array([lo for lo, _ in GAIT_RANGES.values()])
+_SPAN = np.array([hi - lo for lo, hi in GAIT_RANGES.values()])
+_SCALED = np.array([n in ("vx", "vy", "step_height", "body_height") for n in GAIT_RANGES])
+
+
 def command_from_action(action: np.ndarray, scale: float = 1.0) -> GaitCommand:
     """Map a normalised 6-vector (vx, vy, yaw rate, freq, step height, body height) to SI.
 
     ``scale`` stretches lengths and speeds for robots of another size (1 = ours).
     """
     a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
-    vals = {}
-    for k, (name, (lo, hi)) in enumerate(GAIT_RANGES.items()):
-        v = lo + (a[k] + 1.0) * 0.5 * (hi - lo)
-        vals[name] = v * scale if name in ("vx", "vy", "step_height", "body_height") else v
-    return GaitCommand(**vals)
+    v = _LO + (a + 1.0) * 0.5 * _SPAN
+    if scale != 1.0:
+        v = np.where(_SCALED, v * scale, v)
+    return GaitCommand(*v.tolist())
 
 
 def action_from_command(cmd: GaitCommand, scale: float = 1.0) -> np.ndarray:
@@ -75,11 +80,11 @@ def action_from_command(cmd: GaitCommand, scale: float = 1.0) -> np.ndarray:
 
 def _quat_to_rpy(quat: np.ndarray) -> tuple[float, float, float]:
     """Roll, pitch, yaw (ZYX) of a MuJoCo quaternion (w, x, y, z)."""
-    w, x, y, z = quat
-    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return float(roll), float(pitch), float(yaw)
+    w, x, y, z = (float(v) for v in quat)
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(min(1.0, max(-1.0, 2.0 * (w * y - z * x))))
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
 
 
 class TrotGenerator:
@@ -102,6 +107,8 @@ class TrotGenerator:
         self.vertical_gain = vertical_gain
         g = robot.kinematics.geometry
         self._hip_xy = g.hip[:, :2] + np.stack((np.zeros(4), g.thigh[:, 1]), axis=1)
+        self._nom_x = self._hip_xy[:, 0] + foot_x
+        self._side = np.sign(self._hip_xy[:, 1])
         self._radius = float(np.mean(robot.model.geom_size[robot.foot_geom_ids, 0]))
         ctrl = robot.model.actuator_ctrlrange[robot.actuator_ids]
         self._lo, self._hi = ctrl[:, 0].copy(), ctrl[:, 1].copy()
@@ -115,30 +122,34 @@ class TrotGenerator:
         self._last_q: np.ndarray | None = None
         self.yaw_rate_cmd = 0.0  # yaw rate actually commanded after heading feedback
 
-    def foot_targets(self, cmd: GaitCommand, phase: float, rp_trim: np.ndarray,
+    def foot_targets(self, cmd: GaitCommand, phase: float, rp_trim: tuple[float, float],
                      roll: float, pitch: float) -> np.ndarray:
         """Foot targets ``[4, 3]`` in the trunk frame at oscillator ``phase`` in [0, 1)."""
         height = self.robot.standing_height if cmd.body_height is None else cmd.body_height
         w = self.yaw_rate_cmd
-        nom_x = self._hip_xy[:, 0] + self.foot_x
-        nom_y = self._hip_xy[:, 1] + np.sign(self._hip_xy[:, 1]) * cmd.stance_width
+        nom_x = self._nom_x
+        nom_y = self._hip_xy[:, 1] + self._side * cmd.stance_width if cmd.stance_width else \
+            self._hip_xy[:, 1]
         t_stance = self.duty / max(cmd.step_freq, 1e-3)
-        stride_x = (cmd.vx - w * nom_y) * t_stance
-        stride_y = (cmd.vy + w * nom_x) * t_stance
         ph = (phase + LEG_PHASE) % 1.0
         stance = ph < self.duty
-        s_st = ph / self.duty
-        s_sw = (ph - self.duty) / (1.0 - self.duty)
-        cyc = s_sw - np.sin(2.0 * np.pi * s_sw) / (2.0 * np.pi)  # 0 -> 1, zero end speeds
-        u = np.where(stance, 0.5 - s_st, cyc - 0.5)  # -0.5 .. 0.5 along the stride
-        lift = np.where(stance, 0.0, 0.5 * cmd.step_height * (1.0 - np.cos(2.0 * np.pi * s_sw)))
+        s_sw = (ph - self.duty) * (1.0 / (1.0 - self.duty))
+        cos_sw = np.cos(2.0 * np.pi * s_sw)
+        # stance: linear 0.5 -> -0.5; swing: cycloid -0.5 -> 0.5 (zero speed at both ends)
+        u = np.where(stance, 0.5 - ph * (1.0 / self.duty),
+                     s_sw - np.sin(2.0 * np.pi * s_sw) * (0.5 / np.pi) - 0.5)
+        lift = np.where(stance, 0.0, 0.5 * cmd.step_height * (1.0 - cos_sw))
         # trunk frame: the legs hold the trunk rigidly (that is what stabilises pitch and roll);
-        # slow trims of the leg lengths level it on slopes, and the feet shift fore-aft so the
-        # legs stay vertical in the world, keeping the support under the centre of mass.
-        px = nom_x + u * stride_x + self.vertical_gain * height * np.sin(pitch)
-        py = nom_y + u * stride_y - self.vertical_gain * height * np.sin(roll)
-        pz = -(height - self._radius) + lift - px * np.sin(rp_trim[1]) + py * np.sin(rp_trim[0])
-        return np.stack((px, py, pz), axis=1)
+        # slow trims of the leg lengths level it on slopes.
+        out = np.empty((4, 3))
+        out[:, 0] = nom_x + u * ((cmd.vx - w * nom_y) * t_stance)
+        out[:, 1] = nom_y + u * ((cmd.vy + w * nom_x) * t_stance)
+        if self.vertical_gain:
+            out[:, 0] += self.vertical_gain * height * math.sin(pitch)
+            out[:, 1] -= self.vertical_gain * height * math.sin(roll)
+        out[:, 2] = (lift - (height - self._radius) - out[:, 0] * math.sin(rp_trim[1])
+                     + out[:, 1] * math.sin(rp_trim[0]))
+        return out
 
     def step_target(self, cmd: GaitCommand, quat: np.ndarray, duration: float) -> np.ndarray:
         """Advance the oscillator by ``duration`` s; joint targets ``[12]`` for its end.
@@ -148,11 +159,12 @@ class TrotGenerator:
         """
         roll, pitch, yaw = _quat_to_rpy(quat)
         self.heading += cmd.yaw_rate * duration
-        err = (self.heading - yaw + np.pi) % (2.0 * np.pi) - np.pi
-        self.yaw_rate_cmd = float(np.clip(cmd.yaw_rate + self.yaw_gain * err, -2.0, 2.0))
-        rp = np.array([roll, pitch])
-        self._level_int = np.clip(self._level_int + self.level_ki * rp * duration, -0.35, 0.35)
-        trim = self.level_kp * rp + self._level_int
+        err = (self.heading - yaw + math.pi) % (2.0 * math.pi) - math.pi
+        self.yaw_rate_cmd = min(2.0, max(-2.0, cmd.yaw_rate + self.yaw_gain * err))
+        li = self._level_int
+        li[0] = min(0.35, max(-0.35, li[0] + self.level_ki * roll * duration))
+        li[1] = min(0.35, max(-0.35, li[1] + self.level_ki * pitch * duration))
+        trim = (self.level_kp * roll + li[0], self.level_kp * pitch + li[1])
         self.phase = (self.phase + cmd.step_freq * duration) % 1.0
         feet = self.foot_targets(cmd, self.phase, trim, roll, pitch)
         q = self.robot.kinematics.inverse(feet).reshape(12)
