@@ -120,14 +120,18 @@ class TerrainEnv(gym.Env):
 
     # -- stepping ----------------------------------------------------------------------------
     def _check_action(self, action) -> np.ndarray:
-        a = np.asarray(action, dtype=np.float64)
+        a = np.array(action, dtype=np.float64)  # a copy: clipped in place below
+        if not hasattr(self, "_act_low"):
+            self._act_low = self.action_space.low.astype(np.float64)
+            self._act_high = self.action_space.high.astype(np.float64)
         shape = self.action_space.shape
         if a.shape != shape:
             raise ValueError(f"action must have shape {shape}, got {a.shape}")
         if not np.isfinite(a.sum()):
             raise ValueError(f"action contains NaN or inf: {a.tolist()} (allowed: finite values "
                              f"in [{self.action_space.low.min()}, {self.action_space.high.max()}])")
-        return np.clip(a, self.action_space.low, self.action_space.high)
+        np.minimum(a, self._act_high, out=a)
+        return np.maximum(a, self._act_low, out=a)
 
     def _simulate(self) -> bool:
         """Step the physics ``frame_skip`` times into ``self._raw``; False if it blew up."""

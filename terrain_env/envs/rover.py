@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import mujoco
@@ -22,6 +23,8 @@ from terrain_env.terrain.layout import TerrainLayout
 
 TASKS = ("traverse",)
 OBS_BOUND = 1000.0
+_REWARD_KEYS = {k: f"reward_{k}" for k in
+                ("progress", "vibration", "energy", "slip", "lane", "failure")}
 ACTION_MODES = ("velocity", "wheels")
 
 # name -> width, in order: the observation vector (observation_structure gives the slices)
@@ -126,6 +129,7 @@ class RoverEnv(TerrainEnv):
         self._wheel_body = [m.body(f"wheel_{w}").id for w in rover.WHEELS]
         self._chassis = m.body("chassis").id
         self._wheel_dof = np.array([m.joint(f"wheel_{w}").dofadr[0] for w in rover.WHEELS])
+        self._rim_weights = np.full(4, rover.WHEEL_RADIUS / 4)
         self._probe_bodies = np.array([*self._wheel_body, self._chassis])
         self._wheel_load = float(m.body_subtreemass[self._chassis]) * 9.81 / 4
         self._course_end = float(self.arena.bounds[1]) - self.task_config.finish_margin_m
@@ -155,7 +159,9 @@ class RoverEnv(TerrainEnv):
         self._last_sensors = np.zeros_like(self._last_sensors)
         self._raw[:] = self.data.sensordata
         self._apply_rolling_resistance()  # also fills the terrain ids for info
-        obs = self._observation(self._last_sensors, 0.0, 0.0)
+        self._lane = lane_errors(self.task_config, self.data.qpos[0], self.data.qpos[1],
+                                 self._yaw())
+        obs = self._observation(self._last_sensors, *self._lane)
         info = self._info(self._last_sensors, 0.0, None)
         return obs, info
 
@@ -164,14 +170,13 @@ class RoverEnv(TerrainEnv):
         d, cfg, dt = self.data, self.task_config, self.dt
         x_before = float(d.qpos[0])
         if self.action_mode == "velocity":
-            target = a[0] * rover.MAX_SPEED
-            self._v_cmd += np.clip(target - self._v_cmd, -rover.DECEL_LIMIT * dt,
-                                   rover.ACCEL_LIMIT * dt)
-            yaw_rate = a[1] * rover.MAX_YAW_RATE
-            if self.lane_assist:
-                e_y, e_psi = lane_errors(cfg, d.qpos[0], d.qpos[1], self._yaw())
-                yaw_rate += stanley_yaw_rate(e_y, e_psi, self._v_cmd)
-            yaw_rate = float(np.clip(yaw_rate, -rover.MAX_YAW_RATE, rover.MAX_YAW_RATE))
+            target = float(a[0]) * rover.MAX_SPEED
+            self._v_cmd += min(max(target - self._v_cmd, -rover.DECEL_LIMIT * dt),
+                               rover.ACCEL_LIMIT * dt)
+            yaw_rate = float(a[1]) * rover.MAX_YAW_RATE
+            if self.lane_assist:  # lane errors of the current state, cached by the last step
+                yaw_rate += stanley_yaw_rate(*self._lane, self._v_cmd)
+            yaw_rate = min(max(yaw_rate, -rover.MAX_YAW_RATE), rover.MAX_YAW_RATE)
             wheel_target = rover.wheel_speeds(self._v_cmd, yaw_rate)
         else:
             left, right = a * rover.MAX_SPEED / rover.WHEEL_RADIUS
@@ -182,8 +187,7 @@ class RoverEnv(TerrainEnv):
         self._apply_rolling_resistance()
         ok = self._simulate()
         raw = self._raw
-        cmd = np.broadcast_to(np.array([self._v_cmd, yaw_rate]), (self.frame_skip, 2))
-        sensors = self.stream.process(raw, cmd)
+        sensors = self.stream.process(raw, (self._v_cmd, yaw_rate))
         self._last_sensors = sensors
 
         sub_dt = self.model.opt.timestep
@@ -192,11 +196,12 @@ class RoverEnv(TerrainEnv):
             "progress": float(d.qpos[0]) - x_before if ok else 0.0,
             "vibration": -cfg.vibration_weight * self._vib(raw[:, self._acc_cols], sub_dt),
             "energy": -cfg.energy_weight * (
-                float(np.sum(np.abs(raw[:, self._wvel_cols] * raw[:, self._trq_cols]))) * sub_dt
+                float(np.abs(raw[:, self._wvel_cols] * raw[:, self._trq_cols]).sum()) * sub_dt
                 + cfg.load_power_w * dt),
             "slip": -cfg.slip_weight * float(slip.sum()) * sub_dt,
         }
         e_y, e_psi = lane_errors(cfg, d.qpos[0], d.qpos[1], self._yaw()) if ok else (0.0, 0.0)
+        self._lane = (e_y, e_psi)
         terms["lane"] = -cfg.lane_weight * e_y**2 * dt
         termination = self._termination(ok, e_y)
         failed = termination not in (None, "finished")
@@ -207,7 +212,8 @@ class RoverEnv(TerrainEnv):
         obs = self._observation(sensors, e_y, e_psi) if ok else np.zeros(
             self.observation_space.shape, np.float32)
         info = self._info(sensors, float(slip.mean()) if ok else 0.0, termination)
-        info.update({f"reward_{k}": v for k, v in terms.items()})
+        for k, v in terms.items():
+            info[_REWARD_KEYS[k]] = v
         if self.render_mode == "human":
             self.render()
         return obs, reward, termination is not None, False, info
@@ -227,13 +233,14 @@ class RoverEnv(TerrainEnv):
         d.qfrc_applied[self._wheel_dof] = -lever * self._wheel_load * np.tanh(omega * 2.0)
 
     def _yaw(self) -> float:
-        w, x, y, z = self.data.qpos[3:7]
-        return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+        w, x, y, z = self.data.qpos[3:7].tolist()
+        return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
     def _slip_speed(self, raw: np.ndarray) -> np.ndarray:
         """|mean wheel rim speed - forward ground speed| per substep (m/s)."""
-        rim = raw[:, self._wvel_cols].mean(axis=1) * rover.WHEEL_RADIUS
-        return np.abs(rim - raw[:, self._vel_cols.start])
+        rim = raw[:, self._wvel_cols] @ self._rim_weights
+        rim -= raw[:, self._vel_cols.start]
+        return np.abs(rim, out=rim)
 
     def _termination(self, ok: bool, e_y: float) -> str | None:
         if not ok:
@@ -254,22 +261,26 @@ class RoverEnv(TerrainEnv):
 
     def _observation(self, s: np.ndarray, e_y: float, e_psi: float) -> np.ndarray:
         c = self._ch
-        mean = s.mean(axis=0)
+        mean = np.add.reduce(s, axis=0, dtype=np.float64)
+        mean *= 1.0 / len(s)
         a0, g0, q0, w0, t0 = c["acc_x"], c["gyro_x"], c["quat_w"], c["wheel_vel_FL"], \
             c["torque_FL"]
-        w, x, y, z = s[-1, q0:q0 + 4]
-        roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-        pitch = np.arcsin(min(max(2 * (w * y - z * x), -1.0), 1.0))
+        w, x, y, z = s[-1, q0:q0 + 4].tolist()
         obs = self._obs_buf
-        obs[0] = mean[w0:w0 + 4].mean() * rover.WHEEL_RADIUS
+        obs[0] = mean[w0:w0 + 4].sum() * (rover.WHEEL_RADIUS / 4)
         obs[1] = self._v_cmd
         obs[2:5] = mean[g0:g0 + 3]
         obs[5:8] = mean[a0:a0 + 3]
-        obs[8:11] = s[:, a0:a0 + 3].std(axis=0)
-        obs[11:15] = (roll, pitch, e_y, e_psi)
+        dev = s[:, a0:a0 + 3] - mean[a0:a0 + 3]
+        obs[8:11] = np.sqrt(np.einsum("ij,ij->j", dev, dev) / len(s))
+        obs[11] = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+        obs[12] = math.asin(min(max(2 * (w * y - z * x), -1.0), 1.0))
+        obs[13] = e_y
+        obs[14] = e_psi
         obs[15:19] = mean[t0:t0 + 4]
         obs[19] = (self.data.qpos[0] - self._x_start) / self._span
-        return np.clip(obs, -OBS_BOUND, OBS_BOUND)
+        out = np.minimum(obs, OBS_BOUND)
+        return np.maximum(out, -OBS_BOUND, out=out)
 
     def _info(self, sensors: np.ndarray, slip: float, termination: str | None) -> dict[str, Any]:
         d = self.data

@@ -30,7 +30,7 @@ COMMAND_CHANNELS = ("cmd_vx", "cmd_wz")
 
 def wheel_speeds(v: float, yaw_rate: float) -> np.ndarray:
     """Wheel angular velocities (FL, FR, RL, RR) for a body speed and yaw rate (skid steer)."""
-    left = (v - yaw_rate * EFFECTIVE_TRACK / 2) / WHEEL_RADIUS
-    right = (v + yaw_rate * EFFECTIVE_TRACK / 2) / WHEEL_RADIUS
-    w = np.where(LEFT > 0, left, right)
-    return np.clip(w, -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED)
+    lim = MAX_WHEEL_SPEED
+    left = min(max((v - yaw_rate * EFFECTIVE_TRACK / 2) / WHEEL_RADIUS, -lim), lim)
+    right = min(max((v + yaw_rate * EFFECTIVE_TRACK / 2) / WHEEL_RADIUS, -lim), lim)
+    return np.array([left, right, left, right])

@@ -71,9 +71,10 @@ class SensorNoise:
         self.lsb = np.array([s.lsb for s in specs], f)
         self.limit = np.array([s.limit for s in specs], f)
         self.hold = np.array([s.hold for s in specs], np.int64)
-        self._qcols = np.flatnonzero(self.lsb > 0)
-        self._lsb_q = self.lsb[self._qcols]
-        self._inv_lsb_q = 1.0 / self._lsb_q
+        # Quantisation as two full-width ops: round(x * inv) * step. Channels without
+        # quantisation get a 1e-9 step, far below float32 resolution of the output.
+        step = np.where(self.lsb > 0, self.lsb, 1e-9)
+        self._inv_step, self._step = 1.0 / step, step
         self._finite_limit = bool(np.isfinite(self.limit).any())
         self._holds = {int(h): np.flatnonzero(self.hold == h) for h in set(self.hold.tolist())
                        if h > 1}
@@ -82,7 +83,7 @@ class SensorNoise:
         self.bias = np.zeros(len(specs))
         self.count = 0
         self._last = np.zeros(len(specs))
-        self._pool = np.zeros((2, 0, len(specs)))
+        self._pool = np.zeros((0, len(specs)))
         self._pool_pos = 0
 
     def reset(self, rng: np.random.Generator) -> None:
@@ -91,44 +92,50 @@ class SensorNoise:
         self.bias = self.bias_std * rng.standard_normal(len(self.bias_std))
         self.count = 0
         self._last = np.zeros_like(self.bias)
-        self._pool = np.zeros((2, 0, len(self.white)))
+        self._pool = np.zeros((0, len(self.white)))
         self._pool_pos = 0
 
-    def _draw(self, n: int) -> np.ndarray:
-        """[2, n, C] standard normals, drawn ahead in chunks (same stream as drawing per call
-        only in distribution; deterministic for a seed either way)."""
-        if self._pool_pos + n > self._pool.shape[1]:
-            size = max(n, 4096)
-            self._pool = self.rng.standard_normal((2, size, len(self.white)))
-            self._pool_pos = 0
-        out = self._pool[:, self._pool_pos:self._pool_pos + n]
-        self._pool_pos += n
-        return out
+    def _refill(self, n: int) -> None:
+        """Draw white noise and the bias random walk ahead for ``max(n, 4096)`` samples.
+
+        The pool holds bias + walk + white noise per sample, so a block costs one add.
+        """
+        size = max(n, 4096)
+        c = len(self.white)
+        pool = self.rng.standard_normal((size, c)) * self.white
+        if self._has_walk:
+            walk = np.cumsum(self.rng.standard_normal((size, c)) * self.walk, axis=0)
+            walk += self.bias
+            self.bias = walk[-1].copy()
+            pool += walk
+        else:
+            pool += self.bias
+        self._pool, self._pool_pos = pool, 0
 
     def apply(self, block: np.ndarray) -> np.ndarray:
         """Noisy copy of ``block`` (float64 in, float64 out)."""
         n = block.shape[0]
-        draws = self._draw(n)
-        out = block + draws[0] * self.white
-        if self._has_walk:
-            walk = np.cumsum(draws[1] * self.walk, axis=0)
-            walk += self.bias
-            out += walk
-            self.bias = walk[-1]
-        else:
-            out += self.bias
-        q = self._qcols
-        out[:, q] = np.round(out[:, q] * self._inv_lsb_q) * self._lsb_q
+        if self._pool_pos + n > len(self._pool):
+            self._refill(n)
+        out = block + self._pool[self._pool_pos:self._pool_pos + n]
+        self._pool_pos += n
+        out *= self._inv_step
+        np.round(out, out=out)
+        out *= self._step
         if self._finite_limit:
-            np.clip(out, -self.limit, self.limit, out=out)
+            np.minimum(out, self.limit, out=out)
+            np.maximum(out, -self.limit, out=out)
         for h, cols in self._holds.items():  # sample-and-hold: repeat the last fresh reading
-            phase = (self.count + np.arange(n)) % h
-            src = np.maximum.accumulate(np.where(phase == 0, np.arange(n), -1))
-            held = out[np.maximum(src, 0)][:, cols]
-            stale = src < 0
-            if stale.any():
-                held[stale] = self._last[cols]
-            out[:, cols] = held
-            self._last[cols] = held[-1]
+            if self.count % h == 0 and n % h == 0:  # aligned block: fresh rows 0, h, 2h...
+                out[:, cols] = np.repeat(out[::h, cols], h, axis=0)
+            else:
+                phase = (self.count + np.arange(n)) % h
+                src = np.maximum.accumulate(np.where(phase == 0, np.arange(n), -1))
+                held = out[np.maximum(src, 0)][:, cols]
+                stale = src < 0
+                if stale.any():
+                    held[stale] = self._last[cols]
+                out[:, cols] = held
+            self._last[cols] = out[-1, cols]
         self.count += n
         return out

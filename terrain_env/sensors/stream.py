@@ -64,10 +64,13 @@ class SensorStream:
         if self.noise is not None:
             self.noise.reset(rng)
 
-    def process(self, raw: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
-        block = raw[:, self.index]
+    def process(self, raw: np.ndarray, extra=None) -> np.ndarray:
+        """``extra``: [n, n_extra] values, or n_extra scalars held over the block."""
+        n_mj = len(self.index)
+        block = np.empty((raw.shape[0], n_mj + self.n_extra))
+        np.take(raw, self.index, axis=1, out=block[:, :n_mj])
         if self.n_extra:
-            block = np.concatenate([block, extra], axis=1)
+            block[:, n_mj:] = extra
         if self.noise is not None:
             block = self.noise.apply(block)
         return block.astype(np.float32)

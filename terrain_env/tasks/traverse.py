@@ -15,6 +15,7 @@ it when ``lane_assist`` is on (the agent's yaw command is added as a correction)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,15 +51,17 @@ def lane_centre(cfg: TraverseConfig, x):
 
 
 def lane_errors(cfg: TraverseConfig, x: float, y: float, yaw: float) -> tuple[float, float]:
-    """Lateral offset e_y (m, + = left of the lane) and heading error (rad)."""
-    yc, psi = lane_centre(cfg, x)
-    return float(y - yc), float(np.arctan2(np.sin(yaw - psi), np.cos(yaw - psi)))
+    """Lateral offset e_y (m, + = left of the lane) and heading error (rad); scalar math."""
+    k = 2 * math.pi / cfg.lane_wavelength_m
+    yc = cfg.lane_amplitude_m * math.sin(k * x)
+    psi = math.atan(cfg.lane_amplitude_m * k * math.cos(k * x))
+    return float(y) - yc, math.atan2(math.sin(yaw - psi), math.cos(yaw - psi))
 
 
 def stanley_yaw_rate(e_y: float, e_psi: float, speed: float, gain: float = 2.0,
                      k_yaw: float = 3.0) -> float:
     """Yaw-rate command that steers back onto the lane (Stanley law, as a rate)."""
-    return float(-k_yaw * (e_psi + np.arctan2(gain * e_y, abs(speed) + 0.5)))
+    return -k_yaw * (e_psi + math.atan2(gain * e_y, abs(speed) + 0.5))
 
 
 class VibrationMeter:
@@ -68,16 +71,19 @@ class VibrationMeter:
     def __init__(self, window: int):
         self.window = max(int(window), 1)
         self.history = np.zeros((self.window, 3))
+        self._avg: np.ndarray | None = None
 
     def reset(self, acc0: np.ndarray | None = None) -> None:
         self.history = np.tile(np.zeros(3) if acc0 is None else acc0, (self.window, 1))
 
     def __call__(self, acc: np.ndarray, dt: float) -> float:
-        w = self.window
+        w, n = self.window, len(acc)
         seq = np.concatenate([self.history, acc])
-        c = np.cumsum(seq, axis=0)
-        # mean of the w samples ending at each block sample (inclusive): c[j] - c[j - w]
-        avg = (c[w:] - c[: len(acc)]) / w
+        if self._avg is None or self._avg.shape[0] != n:
+            # row j averages seq[j + 1 : j + 1 + w], the w samples ending at block sample j
+            self._avg = np.zeros((n, w + n))
+            for j in range(n):
+                self._avg[j, j + 1: j + 1 + w] = 1.0 / w
+        d = acc - self._avg @ seq
         self.history = seq[-w:]
-        d = acc - avg
         return float(np.einsum("ij,ij->", d, d) * dt)
