@@ -1,0 +1,137 @@
+"""``terrain-env collect``: scripted drives over a layout, recorded as an HDF5 dataset.
+
+Rover: the traverse course at constant commanded speeds (lane following on). Quadruped: the
+trot at constant speeds in several motion patterns (forward, turning, sideways, mixed). Every
+physics substep is a sample: the noisy sensor stream, the true material under the robot (by
+its position at that substep), the multi-label vector, and the 6-D command. Stripe orders are
+shuffled per run so a classifier cannot learn the course order. File format:
+:mod:`classifiers.data`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+import terrain_env
+from classifiers.data import write_dataset
+from terrain_env.terrain.layout import PRESETS, TerrainLayout
+
+ROBOTS = ("rover", "quadruped")
+MOTIONS = ("forward", "turning", "sideways", "mixed")
+SETTLE_S = 0.5  # dropped at the start of each run: the robot drops onto the ground
+
+
+def _layout_for_collection(layout: str | dict) -> TerrainLayout:
+    spec = dict(PRESETS[layout]) if isinstance(layout, str) and layout in PRESETS else layout
+    lay = TerrainLayout.from_spec(spec)
+    if lay.kind == "stripes":
+        lay = TerrainLayout.from_spec({**lay.to_spec(), "shuffle": True})
+    return lay
+
+
+def _make_env(robot: str, layout: TerrainLayout):
+    if robot == "rover":
+        from terrain_env.envs.rover import RoverEnv
+
+        return RoverEnv(layout=layout)
+    from terrain_env.envs.quadruped import QuadrupedEnv
+
+    return QuadrupedEnv(layout=layout, action_mode="gait")
+
+
+def _quadruped_action(motion: str, speed: float, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised gait action and the 6-D command it stands for."""
+    from terrain_env.robots.gait import GaitCommand, action_from_command
+
+    vx, vy, wz = speed, 0.0, 0.0
+    if motion == "turning":
+        wz = 0.4 * np.sign(np.sin(2 * np.pi * t / 8.0) + 1e-9)
+    elif motion == "sideways":
+        vx, vy = 0.3 * speed, 0.2
+    elif motion == "mixed":
+        phase = int(t // 3.0) % 3
+        vx, vy, wz = [(speed, 0.0, 0.0), (0.6 * speed, 0.0, 0.4), (0.5 * speed, 0.15, 0.0)][phase]
+    cmd = GaitCommand(vx=vx, vy=vy, yaw_rate=wz)
+    return action_from_command(cmd), np.array([vx, vy, 0, 0, 0, wz], np.float32)
+
+
+def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, seed: int,
+               motion: str = "forward") -> dict:
+    """One scripted run; returns a dataset run dict (see ``classifiers.data``)."""
+    env = _make_env(robot, layout)
+    env.reset(seed=seed)
+    classes = layout.materials
+    sensors, terrain, labels, command = [], [], [], []
+    n_settle = int(round(SETTLE_S / env.dt))
+    for i in range(int(round(seconds / env.dt))):
+        if robot == "rover":
+            from terrain_env.robots.rover import MAX_SPEED
+
+            action = np.array([speed / MAX_SPEED, 0.0], np.float32)
+        else:
+            action, cmd6 = _quadruped_action(motion, speed, i * env.dt)
+        _, _, term, trunc, info = env.step(action)
+        if i >= n_settle:
+            pos = env._substep_positions()
+            ids = env.arena.material_id_at(pos[:, 0], pos[:, 1])
+            names = env.arena.material_names
+            glob = np.array([classes.index(names[k]) if k >= 0 else -1 for k in ids])
+            keep = glob >= 0
+            s = info["sensors"][keep]
+            sensors.append(s)
+            terrain.append(glob[keep])
+            labels.append(env.arena.label_table[ids[keep]])
+            if robot == "rover":
+                ch = env.sensor_channels
+                c = np.zeros((len(s), 6), np.float32)
+                c[:, 0], c[:, 5] = s[:, ch.index("cmd_vx")], s[:, ch.index("cmd_wz")]
+            else:
+                c = np.broadcast_to(cmd6, (len(s), 6))
+            command.append(c)
+        if term or trunc:
+            break
+    channels = env.sensor_channels
+    rate = env.sensor_rate_hz
+    env.close()
+    return {
+        "sensors": np.concatenate(sensors), "terrain": np.concatenate(terrain),
+        "labels": np.concatenate(labels), "command": np.concatenate(command),
+        "attrs": {"speed": speed, "seed": seed, "motion": motion, "robot": robot,
+                  "termination": info["termination"]},
+        "_channels": channels, "_rate": rate,
+    }
+
+
+def collect(robot: str, layout: str | dict, speeds: Sequence[float], runs: int, seconds: float,
+            out: str | Path, seed: int = 0, motions: Sequence[str] = ("forward",),
+            progress: bool = True) -> Path:
+    """Record ``runs`` runs per (speed, motion) and write them to ``out`` (HDF5)."""
+    if robot not in ROBOTS:
+        raise ValueError(f"unknown robot {robot!r}; allowed: {list(ROBOTS)}")
+    bad = [m for m in motions if m not in MOTIONS]
+    if bad:
+        raise ValueError(f"unknown motion(s) {bad}; allowed: {list(MOTIONS)}")
+    if runs < 1 or seconds <= 0 or not speeds:
+        raise ValueError(f"need runs >= 1 (got {runs}), seconds > 0 (got {seconds}) and speeds")
+    lay = _layout_for_collection(layout)
+    jobs = [(s, m, r) for s in speeds for m in motions for r in range(runs)]
+    recs = []
+    for k, (speed, motion, _) in enumerate(tqdm(jobs, desc=f"collect {robot}",
+                                                disable=not progress)):
+        rec = record_run(robot, lay, float(speed), seconds, seed + k, motion)
+        rec["attrs"].update(run_id=k, layout=layout if isinstance(layout, str) else "custom")
+        recs.append(rec)
+    meta = {"sample_rate_hz": recs[0]["_rate"], "channels": list(recs[0]["_channels"]),
+            "classes": list(lay.materials), "robot": robot, "layout": lay.to_spec(),
+            "software_version": terrain_env.__version__, "seed": seed,
+            "label_names": ["roughness", "slippage", "softness", "slope"]}
+    for r in recs:
+        del r["_channels"], r["_rate"]
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_dataset(out, recs, meta)
+    return out
