@@ -13,3 +13,9 @@ register(
     entry_point="terrain_env.envs.rover:RoverEnv",
     max_episode_steps=3000,
 )
+
+register(
+    id="terrain_env/Quadruped-v0",
+    entry_point="terrain_env.envs.quadruped:QuadrupedEnv",
+    max_episode_steps=1500,
+)
