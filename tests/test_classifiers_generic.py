@@ -18,6 +18,9 @@ CHANNELS = (
     + ["cmd_vx", "cmd_vy", "cmd_vz", "cmd_wx", "cmd_wy", "cmd_wz"]
 )
 METHODS = classifiers.available()
+# refitting these takes tens of seconds; tests/test_classifiers_fusion.py checks their determinism
+SLOW_FIT = {"fusion2025"}
+REFIT = [pytest.param(m, marks=pytest.mark.slow) if m in SLOW_FIT else m for m in METHODS]
 N, T = 48, 25
 
 
@@ -69,7 +72,7 @@ def test_fit_predict_shapes_and_probabilities(name):
         assert set(clf.predict(X[:10])) <= set(clf.classes_) | {"unknown"}
 
 
-@pytest.mark.parametrize("name", METHODS)
+@pytest.mark.parametrize("name", REFIT)
 def test_same_random_state_same_model(name):
     clf, X, y = fitted(name)
     again = build(name).fit(X, y)

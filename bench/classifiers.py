@@ -1,0 +1,107 @@
+"""Single-thread timings of the classifiers' hot paths (numbers quoted in docs/classifiers.md).
+
+    .venv/bin/python bench/classifiers.py
+
+* sarcevic2023 streaming time-domain features: seconds per sample per channel, amortised, fed in
+  blocks of 1, 8 (a 400 Hz stream read by a 50 Hz controller) and 400 samples; also the whole
+  ``OnlineClassifier.update`` (features + MLP at every 0.05 s hop).
+* bai2019: one 1 s, 100 Hz, 3-axis window through ``predict_proba`` (target < 100 us).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+# this file is named like the package: look for ``classifiers`` in the repository, not in bench/
+sys.path[0] = str(Path(__file__).resolve().parents[1])
+for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import json  # noqa: E402
+import platform  # noqa: E402
+import subprocess  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+import classifiers  # noqa: E402
+from classifiers.online import OnlineClassifier  # noqa: E402
+
+torch.set_num_threads(1)
+IMU = ("acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z")
+
+
+def cpu_model() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        return next(line.split(":", 1)[1].strip() for line in out.splitlines()
+                    if line.startswith("Model name"))
+    except (OSError, subprocess.CalledProcessError, StopIteration):
+        return platform.processor() or "unknown"
+
+
+def best_of(fn, repeats: int = 5) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def bench_sarcevic(seconds: float = 10.0) -> dict:
+    rate, rng = 400.0, np.random.default_rng(0)
+    X = rng.normal(size=(200, 128, 6))
+    X[:100] *= 1.5
+    clf = classifiers.make("sarcevic2023", sample_rate_hz=rate, channels=IMU, hidden_sizes=(20,),
+                           restarts=1, max_epochs=5).fit(X, np.repeat(["a", "b"], 100))
+    stream = rng.normal(size=(int(seconds * rate), 6))
+    n, C = stream.shape
+    out = {}
+    for block in (1, 8, 400):
+        ext = clf.streaming_extractor(hop=20)
+
+        def feed(ext=ext, block=block):
+            ext.reset()
+            for i in range(0, n, block):
+                ext.update(stream[i : i + block])
+
+        out[f"tdf_update_us_per_sample_channel_block{block}"] = 1e6 * best_of(feed, 3) / (n * C)
+    online = OnlineClassifier(clf, rate, IMU, hop_s=0.05)
+
+    def loop():
+        online.reset()
+        for i in range(0, n, 8):
+            online.update(stream[i : i + 8])
+
+    out["online_update_us_per_sample_channel_block8"] = 1e6 * best_of(loop, 3) / (n * C)
+    return out
+
+
+def bench_bai(repeats: int = 2000) -> dict:
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(100, 100, 3))
+    clf = classifiers.make("bai2019", sample_rate_hz=100.0, channels=IMU[:3], epochs=2)
+    clf.fit(X, np.repeat(["a", "b"], 50))
+    one = X[:1]
+    t = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        clf.predict_proba(one)
+        t.append(time.perf_counter() - t0)
+    batch = best_of(lambda: clf.predict_proba(X)) / len(X)
+    return {"bai2019_predict_proba_us_per_window_single": 1e6 * float(np.median(t)),
+            "bai2019_predict_proba_us_per_window_batch100": 1e6 * batch}
+
+
+def main() -> None:
+    results = {"cpu": cpu_model(), "threads": 1, "numpy": np.__version__,
+               **bench_sarcevic(), **bench_bai()}
+    print(json.dumps(results, indent=1))
+
+
+if __name__ == "__main__":
+    main()
