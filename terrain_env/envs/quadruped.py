@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import bisect
+import math
 from pathlib import Path
 from typing import Any
 
@@ -109,6 +111,8 @@ class QuadrupedEnv(TerrainEnv):
             start += w
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(start,), dtype=np.float32)
         self._last_action = np.zeros(n_act)
+        self._obs_buf = np.zeros(start, np.float32)
+        self._contact_n = self.task_config.contact_force_n
         self._time = 0.0
 
     # -- model -------------------------------------------------------------------------------
@@ -169,9 +173,26 @@ class QuadrupedEnv(TerrainEnv):
         self._ff = slice(cols["foot_force_FL"].start, cols["foot_force_RR"].stop)
         self._fv = slice(cols["true_foot_vel_FL"].start, cols["true_foot_vel_RR"].stop)
         ch = self.stream.channels
+        if ch.index("joint_vel_FL_hip") != ch.index("joint_pos_FL_hip") + 12:
+            raise RuntimeError("stream must hold joint_pos_* then joint_vel_* contiguously")
         self._ch = {n: ch.index(n) for n in ("gyro_x", "joint_pos_FL_hip", "joint_vel_FL_hip",
                                               "foot_force_FL", "foot_vel_FL_x")}
         self._extra = np.zeros((self.frame_skip, len(self.extra_channels)))
+        self._sensordata = self.data.sensordata  # a view; valid until the next rebuild
+        tm = self.arena.tilemap
+        self._x_edges, self._y_edges = tm.x_edges.tolist(), tm.y_edges.tolist()
+        self._nx, self._ny = tm.shape
+        self._tile_ids = tm.tile_material.tolist()
+
+    def _simulate(self) -> bool:
+        """The base's substep loop with a cached ``sensordata`` view and a cheaper blow-up test
+        (same results, ~10 us less per step)."""
+        m, d, raw, sd = self.model, self.data, self._raw, self._sensordata
+        step = mujoco.mj_step
+        for k in range(self.frame_skip):
+            step(m, d)
+            raw[k] = sd
+        return math.isfinite(float(d.qpos.sum())) and float(np.abs(d.qvel).max()) < 1e3
 
     def _place_robot(self) -> None:
         d = self.data
@@ -220,8 +241,9 @@ class QuadrupedEnv(TerrainEnv):
         self._time += dt
         sub_dt = self.model.opt.timestep
         in_contact = raw[:, self._ff] > self.task_config.contact_force_n  # [n, 4]
-        fv = raw[:, self._fv].reshape(-1, 4, 3)
-        slip = float(np.sum(np.hypot(fv[..., 0], fv[..., 1]) * in_contact) * sub_dt) if ok else 0.0
+        fv = raw[:, self._fv].T  # [12, n]: leg x (x, y, z)
+        slip = float(np.sum(np.sqrt(fv[0::3] ** 2 + fv[1::3] ** 2) * in_contact.T) * sub_dt) \
+            if ok else 0.0
         energy = float(np.sum(np.abs(raw[:, self._tq] * raw[:, self._jv])) * sub_dt)
         termination = self._termination(ok)
         fell = termination is not None
@@ -246,12 +268,9 @@ class QuadrupedEnv(TerrainEnv):
     def _sensors(self, raw: np.ndarray) -> np.ndarray:
         """Noisy stream; foot velocities from the (noisy) encoder columns, as on a robot."""
         s = self.stream.process(raw, self._extra)
-        n = s.shape[0]
-        jp, jv, fv = self._ch["joint_pos_FL_hip"], self._ch["joint_vel_FL_hip"], \
-            self._ch["foot_vel_FL_x"]
-        q = s[:, jp : jp + 12].astype(np.float64).reshape(n, 4, 3)
-        qd = s[:, jv : jv + 12].astype(np.float64).reshape(n, 4, 3)
-        s[:, fv : fv + 12] = self.robot.kinematics.foot_velocity(q, qd).reshape(n, 12)
+        jp, fv = self._ch["joint_pos_FL_hip"], self._ch["foot_vel_FL_x"]
+        enc = s[:, jp : jp + 24].T.astype(np.float64)  # [24, n]: 12 positions, 12 velocities
+        s[:, fv : fv + 12] = self.robot.kinematics.foot_velocity_columns(enc[:12], enc[12:]).T
         return s
 
     def _heading_velocity(self) -> np.ndarray:
@@ -275,25 +294,26 @@ class QuadrupedEnv(TerrainEnv):
         return self._task.fallen(float(z), feet_z, up_z, self.robot.standing_height)
 
     def _observation(self, s: np.ndarray) -> np.ndarray:
-        c, last = self._ch, s[-1]
-        w, x, y, z = self.data.sensordata[self._cols["true_quat"]]
-        gravity = np.array([2 * (w * y - x * z), -2 * (w * x + y * z),
-                            -(1 - 2 * (x * x + y * y))])  # world -z in the trunk frame
-        ph = 2 * np.pi * self._gait.phase
+        c, last, o = self._ch, s[-1], self._obs_buf
+        w, x, y, z = self.data.sensordata[self._cols["true_quat"]].tolist()
+        o[0:3] = (2 * (w * y - x * z), -2 * (w * x + y * z), 2 * (x * x + y * y) - 1)
+        o[3:6] = last[c["gyro_x"] : c["gyro_x"] + 3]  # gravity above: world -z, trunk frame
+        jp = c["joint_pos_FL_hip"]
+        np.subtract(last[jp : jp + 12], self._stance, out=o[6:18])
+        o[18:30] = last[jp + 12 : jp + 24]
+        o[30:34] = last[c["foot_force_FL"] : c["foot_force_FL"] + 4] > self._contact_n
+        ph = 2 * math.pi * self._gait.phase
         cmd = self._task.command
-        return np.concatenate([
-            gravity, last[c["gyro_x"] : c["gyro_x"] + 3],
-            last[c["joint_pos_FL_hip"] : c["joint_pos_FL_hip"] + 12] - self._stance,
-            last[c["joint_vel_FL_hip"] : c["joint_vel_FL_hip"] + 12],
-            last[c["foot_force_FL"] : c["foot_force_FL"] + 4] > self.task_config.contact_force_n,
-            [cmd[0], cmd[1], cmd[5], np.sin(ph), np.cos(ph)], self._last_action,
-        ]).astype(np.float32)
+        o[34:39] = (cmd[0], cmd[1], cmd[5], math.sin(ph), math.cos(ph))
+        o[39:] = self._last_action
+        return o.copy()
 
     def _info(self, sensors: np.ndarray, slip: float, termination: str | None) -> dict[str, Any]:
         d = self.data
         x, y, z = (float(v) for v in d.xpos[self.robot.trunk_id])
         feet = d.site_xpos[self.robot.foot_site_ids]
-        ids = self.arena.material_id_at(np.append(feet[:, 0], x), np.append(feet[:, 1], y))
+        ids = [self._material_id(float(p[0]), float(p[1])) for p in feet]
+        ids.append(self._material_id(x, y))
         names = self.arena.material_names
         return {
             "sensors": sensors,
@@ -307,6 +327,14 @@ class QuadrupedEnv(TerrainEnv):
             "termination": termination,
             "physics_error": termination == "physics_error",
         }
+
+    def _material_id(self, x: float, y: float) -> int:
+        """Material id at a point (-1 off the arena): bisect on the tile edges, no numpy."""
+        i = bisect.bisect_right(self._x_edges, x) - 1
+        j = bisect.bisect_right(self._y_edges, y) - 1
+        if 0 <= i < self._nx and 0 <= j < self._ny:
+            return self._tile_ids[i][j]
+        return -1
 
     @property
     def gait_fields(self) -> tuple[str, ...]:

@@ -18,6 +18,7 @@ cost something on easy ground. Together they make the best gait depend on the te
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -111,14 +112,13 @@ class VelocityTask:
         e_v = float((v_heading[0] - cmd[0]) ** 2 + (v_heading[1] - cmd[1]) ** 2)
         e_w = float((ang_vel[2] - cmd[5]) ** 2)
         terms = {
-            "tracking": c.tracking_weight * np.exp(-e_v / c.tracking_sigma**2) * dt,
-            "yaw": c.yaw_weight * np.exp(-e_w / c.yaw_sigma**2) * dt,
+            "tracking": c.tracking_weight * math.exp(-e_v / c.tracking_sigma**2) * dt,
+            "yaw": c.yaw_weight * math.exp(-e_w / c.yaw_sigma**2) * dt,
             "slip": -c.slip_weight * slip_m,
             "energy": -c.energy_weight * energy_j,
             "stability": -c.stability_weight * float(ang_vel[0] ** 2 + ang_vel[1] ** 2) * dt,
             "fall": -c.fall_penalty if fell else 0.0,
         }
-        terms = {k: float(v) for k, v in terms.items()}
         return float(sum(terms.values())), terms
 
     def fallen(self, trunk_z: float, lowest_foot_z: float, up_z: float,
