@@ -73,3 +73,16 @@ def test_windows_pure_resampled_and_split_by_run(tmp_path):
         next(group_kfold(w.groups, 50))
     with pytest.raises(ValueError, match="not in the dataset"):
         make_windows(ds, 0.1, 0.05, channels=["mag_x"])
+
+
+def test_train_on_dataset_reports_on_held_out_runs(tmp_path):
+    from classifiers.evaluate import train_on_dataset
+
+    rs = runs(6)
+    for r in rs:  # make terrain visible: vibration amplitude grows with the class index
+        r["sensors"] = r["sensors"] * (1 + r["terrain"][:, None]).astype(np.float32)
+    write_dataset(tmp_path / "d.h5", rs, META)
+    clf, report = train_on_dataset("rf-tdf", tmp_path / "d.h5", 0.1, {"n_estimators": 20})
+    assert not set(report["train_runs"]) & set(report["test_runs"])
+    assert report["accuracy"] > 0.6 and len(report["confusion"]) == 3
+    assert {"macro_f1", "ece", "per_class_accuracy", "latency_ms"} <= set(report)
