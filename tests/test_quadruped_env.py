@@ -134,3 +134,29 @@ def test_user_model_env() -> None:
         _, _, term, _, info = env.step(_gait(0.6))
         assert not term, info["termination"]
     assert info["position"][0] > 1.0
+
+
+def test_render_rgb_array() -> None:
+    env = QuadrupedEnv(layout="flat", render_mode="rgb_array", width=64, height=48,
+                       texture_seed=0)
+    env.reset(seed=0)
+    try:
+        img = env.render()
+    except Exception as exc:  # no OpenGL on this machine: nothing to test
+        pytest.skip(f"no rendering backend: {exc}")
+    finally:
+        env.close()
+    assert img.shape == (48, 64, 3) and img.std() > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("vx", [0.2, 0.6, 1.0])
+def test_trot_30_s_in_env(vx: float) -> None:
+    """The issue's walking criterion in the env itself: noisy IMU feedback, hfield concrete."""
+    layout = {"kind": "stripes", "materials": ["concrete"], "length_m": 40.0}
+    env = QuadrupedEnv(layout=layout, texture_seed=0)
+    env.reset(seed=0)
+    for _ in range(1500):
+        _, _, term, _, info = env.step(_gait(vx))
+        assert not term, info["termination"]
+    assert info["position"][0] > 0.5 * vx * 30.0

@@ -24,20 +24,24 @@
         <geom contype="0" conaffinity="0" group="2" rgba="0.25 0.25 0.28 1"/>
       </default>
       <default class="collision">
-        <geom contype="1" conaffinity="0" group="3" rgba="0.6 0.6 0.65 1"/>
+        <geom contype="1" conaffinity="0" group="1" rgba="0.55 0.57 0.62 1"/>
       </default>
       <default class="foot">
         <geom type="sphere" contype="1" conaffinity="0" condim="3" friction="0.9 0.01 0.001"
-              priority="0" rgba="0.1 0.1 0.1 1"/>
+              priority="0" group="1" rgba="0.1 0.1 0.1 1"/>
       </default>
     </default>
   </default>
+  <visual>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/>
+  </visual>
   <worldbody>
+    <light name="sun" directional="true" pos="0 0 5" dir="0.3 0.2 -1" diffuse="0.6 0.6 0.6"/>
     <body name="trunk" pos="0 0 0.3100" childclass="robot">
       <freejoint name="root"/>
       <inertial pos="0 0 0" mass="5.6000" diaginertia="0.019800 0.107700 0.118200"/>
       <geom name="trunk_geom" class="collision" type="box" size="0.2350 0.0900 0.0500"/>
-      <site name="imu" pos="0 0 0" size="0.01"/>
+      <site name="imu" pos="0 0 0" size="0.01" group="4"/>
       <body name="FL_hip" pos="0.1850 0.0550 0">
         <inertial pos="0 0.0200 0" mass="0.4000" diaginertia="0.000400 0.000500 0.000400"/>
         <joint name="FL_hip_joint" class="abduction"/>
@@ -51,7 +55,7 @@
             <joint name="FL_calf_joint" class="calf"/>
             <geom class="collision" type="capsule" size="0.0120" fromto="0 0 -0.0300 0 0 -0.1600"/>
             <geom name="FL_foot" class="foot" pos="0 0 -0.2000" size="0.0200"/>
-            <site name="FL_foot_site" pos="0 0 -0.2000" size="0.0240" rgba="1 0 0 0.3"/>
+            <site name="FL_foot_site" pos="0 0 -0.2000" size="0.0240" group="4" rgba="1 0 0 0.3"/>
           </body>
         </body>
       </body>
@@ -68,7 +72,7 @@
             <joint name="FR_calf_joint" class="calf"/>
             <geom class="collision" type="capsule" size="0.0120" fromto="0 0 -0.0300 0 0 -0.1600"/>
             <geom name="FR_foot" class="foot" pos="0 0 -0.2000" size="0.0200"/>
-            <site name="FR_foot_site" pos="0 0 -0.2000" size="0.0240" rgba="1 0 0 0.3"/>
+            <site name="FR_foot_site" pos="0 0 -0.2000" size="0.0240" group="4" rgba="1 0 0 0.3"/>
           </body>
         </body>
       </body>
@@ -85,7 +89,7 @@
             <joint name="RL_calf_joint" class="calf"/>
             <geom class="collision" type="capsule" size="0.0120" fromto="0 0 -0.0300 0 0 -0.1600"/>
             <geom name="RL_foot" class="foot" pos="0 0 -0.2000" size="0.0200"/>
-            <site name="RL_foot_site" pos="0 0 -0.2000" size="0.0240" rgba="1 0 0 0.3"/>
+            <site name="RL_foot_site" pos="0 0 -0.2000" size="0.0240" group="4" rgba="1 0 0 0.3"/>
           </body>
         </body>
       </body>
@@ -102,7 +106,7 @@
             <joint name="RR_calf_joint" class="calf"/>
             <geom class="collision" type="capsule" size="0.0120" fromto="0 0 -0.0300 0 0 -0.1600"/>
             <geom name="RR_foot" class="foot" pos="0 0 -0.2000" size="0.0200"/>
-            <site name="RR_foot_site" pos="0 0 -0.2000" size="0.0240" rgba="1 0 0 0.3"/>
+            <site name="RR_foot_site" pos="0 0 -0.2000" size="0.0240" group="4" rgba="1 0 0 0.3"/>
           </body>
         </body>
       </body>

@@ -24,20 +24,24 @@
         <geom contype="0" conaffinity="0" group="2" rgba="0.25 0.25 0.28 1"/>
       </default>
       <default class="big_collision">
-        <geom contype="1" conaffinity="0" group="3" rgba="0.6 0.6 0.65 1"/>
+        <geom contype="1" conaffinity="0" group="1" rgba="0.55 0.57 0.62 1"/>
       </default>
       <default class="big_foot">
         <geom type="sphere" contype="1" conaffinity="0" condim="3" friction="0.9 0.01 0.001"
-              priority="0" rgba="0.1 0.1 0.1 1"/>
+              priority="0" group="1" rgba="0.1 0.1 0.1 1"/>
       </default>
     </default>
   </default>
+  <visual>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/>
+  </visual>
   <worldbody>
+    <light name="big_sun" directional="true" pos="0 0 5" dir="0.3 0.2 -1" diffuse="0.6 0.6 0.6"/>
     <body name="big_trunk" pos="0 0 0.3720" childclass="big_robot">
       <freejoint name="big_root"/>
       <inertial pos="0 0 0" mass="9.6768" diaginertia="0.049269 0.267992 0.294119"/>
       <geom name="big_trunk_geom" class="big_collision" type="box" size="0.2820 0.1080 0.0600"/>
-      <site name="big_imu" pos="0 0 0" size="0.01"/>
+      <site name="big_imu" pos="0 0 0" size="0.01" group="4"/>
       <body name="big_FL_hip" pos="0.2220 0.0660 0">
         <inertial pos="0 0.0240 0" mass="0.6912" diaginertia="0.000995 0.001244 0.000995"/>
         <joint name="big_FL_hip_joint" class="big_abduction"/>
@@ -51,7 +55,7 @@
             <joint name="big_FL_calf_joint" class="big_calf"/>
             <geom class="big_collision" type="capsule" size="0.0144" fromto="0 0 -0.0360 0 0 -0.1920"/>
             <geom name="big_FL_foot" class="big_foot" pos="0 0 -0.2400" size="0.0240"/>
-            <site name="big_FL_foot_site" pos="0 0 -0.2400" size="0.0288" rgba="1 0 0 0.3"/>
+            <site name="big_FL_foot_site" pos="0 0 -0.2400" size="0.0288" group="4" rgba="1 0 0 0.3"/>
           </body>
         </body>
       </body>
@@ -68,7 +72,7 @@
             <joint name="big_FR_calf_joint" class="big_calf"/>
             <geom class="big_collision" type="capsule" size="0.0144" fromto="0 0 -0.0360 0 0 -0.1920"/>
             <geom name="big_FR_foot" class="big_foot" pos="0 0 -0.2400" size="0.0240"/>
-            <site name="big_FR_foot_site" pos="0 0 -0.2400" size="0.0288" rgba="1 0 0 0.3"/>
+            <site name="big_FR_foot_site" pos="0 0 -0.2400" size="0.0288" group="4" rgba="1 0 0 0.3"/>
           </body>
         </body>
       </body>
@@ -85,7 +89,7 @@
             <joint name="big_RL_calf_joint" class="big_calf"/>
             <geom class="big_collision" type="capsule" size="0.0144" fromto="0 0 -0.0360 0 0 -0.1920"/>
             <geom name="big_RL_foot" class="big_foot" pos="0 0 -0.2400" size="0.0240"/>
-            <site name="big_RL_foot_site" pos="0 0 -0.2400" size="0.0288" rgba="1 0 0 0.3"/>
+            <site name="big_RL_foot_site" pos="0 0 -0.2400" size="0.0288" group="4" rgba="1 0 0 0.3"/>
           </body>
         </body>
       </body>
@@ -102,7 +106,7 @@
             <joint name="big_RR_calf_joint" class="big_calf"/>
             <geom class="big_collision" type="capsule" size="0.0144" fromto="0 0 -0.0360 0 0 -0.1920"/>
             <geom name="big_RR_foot" class="big_foot" pos="0 0 -0.2400" size="0.0240"/>
-            <site name="big_RR_foot_site" pos="0 0 -0.2400" size="0.0288" rgba="1 0 0 0.3"/>
+            <site name="big_RR_foot_site" pos="0 0 -0.2400" size="0.0288" group="4" rgba="1 0 0 0.3"/>
           </body>
         </body>
       </body>
