@@ -109,6 +109,8 @@ class StreamingTDF:
             block = block[None]
         if block.ndim != 2 or block.shape[1] != self.n_channels:
             raise ValueError(f"expected samples [n, {self.n_channels}], got {block.shape}")
+        if 0 < len(block) <= self.max_block:
+            return self._update(block)
         ends, feats = [], []
         for i in range(0, len(block), self.max_block):
             e, f = self._update(block[i : i + self.max_block])
@@ -131,6 +133,37 @@ class StreamingTDF:
             self._min = np.concatenate([self._min, np.full((len(new), C), np.inf)])
         if b0 == 0:  # the first samples have no predecessors: masked below, any value will do
             self._prev[:] = x[0]
+        if n == 1:
+            self._update_one(x[0])
+        else:
+            self._update_block(x, b0, b1)
+        self.n_seen = b1
+        done = self._starts + self.window <= b1
+        if not done.any():
+            return np.zeros(0, dtype=np.int64), np.zeros((0, self.n_channels, len(TDF_NAMES)))
+        out_end = self._starts[done] + self.window - 1
+        out = _finish(self._acc[done], self._max[done], self._min[done], self.window)
+        keep = ~done
+        self._starts, self._acc = self._starts[keep], self._acc[keep]
+        self._max, self._min = self._max[keep], self._min[keep]
+        return out_end, out
+
+    def _update_one(self, x: np.ndarray) -> None:
+        """One sample: every open window adds the same increments; the windows that started one
+        or two samples ago have no pair or triple yet, so those accumulators stay exactly 0 (as in
+        the masked block path, which makes the two bit-identical)."""
+        c = _contributions(x, self._prev[1], self._prev[0], self.th, self.th_slope)
+        self._acc += c
+        rel = self.n_seen - self._starts
+        if len(rel) and rel[-1] <= 1:  # the newest windows are last
+            self._acc[rel == 0, 2:] = 0.0
+            self._acc[rel == 1, 5] = 0.0
+        np.maximum(self._max, x, out=self._max)
+        np.minimum(self._min, x, out=self._min)
+        self._prev[0] = self._prev[1]
+        self._prev[1] = x
+
+    def _update_block(self, x: np.ndarray, b0: int, b1: int) -> None:
         xe = np.concatenate([self._prev, x])
         c = _contributions(x, xe[1:-1], xe[:-2], self.th, self.th_slope)  # [n, 6, C]
         g = np.arange(b0, b1)[None, :]
@@ -147,11 +180,3 @@ class StreamingTDF:
         self._max = np.maximum(self._max, np.where(m1c, x[None], -np.inf).max(axis=1))
         self._min = np.minimum(self._min, np.where(m1c, x[None], np.inf).min(axis=1))
         self._prev = xe[-2:].copy()
-        self.n_seen = b1
-        done = self._starts + self.window <= b1
-        out_end = self._starts[done] + self.window - 1
-        out = _finish(self._acc[done], self._max[done], self._min[done], self.window)
-        keep = ~done
-        self._starts, self._acc = self._starts[keep], self._acc[keep]
-        self._max, self._min = self._max[keep], self._min[keep]
-        return out_end, out
