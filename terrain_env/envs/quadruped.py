@@ -55,7 +55,9 @@ class QuadrupedEnv(TerrainEnv):
     **Info**: ``sensors`` [frame_skip, channels] (names ``sensor_channels``, 400 Hz; foot
     velocities from the noisy joint encoders via the leg Jacobian), ``terrain``,
     ``terrain_labels`` (roughness, slippage, softness, slope; NaN masked), ``feet_terrain``,
-    ``command``, ``position``, ``velocity``, ``foot_slip`` (m over the step), ``termination``
+    ``command`` (the task's target velocity; the stream's ``cmd_*`` columns hold the gait
+    command the controller executes in gait mode, the target in joints mode), ``position``,
+    ``velocity``, ``foot_slip`` (m over the step), ``termination``
     (None, "tilted", "fell_low", "off_arena", "physics_error"), ``physics_error``.
 
     **Arguments**: ``layout``, ``task``, ``action_mode``, ``frame_skip``, ``sensor_noise``,
@@ -178,8 +180,15 @@ class QuadrupedEnv(TerrainEnv):
         self._ch = {n: ch.index(n) for n in ("gyro_x", "joint_pos_FL_hip", "joint_vel_FL_hip",
                                               "foot_force_FL", "foot_vel_FL_x")}
         self._extra = np.zeros((self.frame_skip, len(self.extra_channels)))
-        self._sensordata = self.data.sensordata  # a view; valid until the next rebuild
+        # views into MjData, valid until the next rebuild (which calls _bind again)
+        d, tid = self.data, self.robot.trunk_id
+        self._sensordata = sd = d.sensordata
+        self._v_quat, self._v_vel = sd[self._cols["true_quat"]], sd[self._cols["true_vel"]]
+        self._v_gyro = sd[self._cols["gyro"]]
+        self._v_trunk_pos, self._v_trunk_mat = d.xpos[tid], d.xmat[tid]
+        self._v_site_xpos = d.site_xpos
         tm = self.arena.tilemap
+        self._bounds = tuple(float(b) for b in self.arena.bounds)
         self._x_edges, self._y_edges = tm.x_edges.tolist(), tm.y_edges.tolist()
         self._nx, self._ny = tm.shape
         self._tile_ids = tm.tile_material.tolist()
@@ -225,16 +234,18 @@ class QuadrupedEnv(TerrainEnv):
         a = self._check_action(action)
         d, dt = self.data, self.dt
         cmd = self._task.command
+        ncmd = len(FOOT_VEL_CHANNELS)
         if self.action_mode == "gait":
             gc = command_from_action(a, self._scale)
-            quat = d.sensordata[self._cols["true_quat"]]
-            d.ctrl[self._acts] = self._gait.step_target(gc, quat, dt)
+            d.ctrl[self._acts] = self._gait.step_target(gc, self._v_quat, dt)
+            # the stream's command is what the locomotion controller executes (paper 002)
+            self._extra[:, ncmd:] = (gc.vx, gc.vy, 0.0, 0.0, 0.0, gc.yaw_rate)
         else:
             target = self._stance + a * JOINT_ACTION_SCALE
-            d.ctrl[self._acts] = np.clip(target, self._q_lo, self._q_hi)
+            d.ctrl[self._acts] = np.minimum(np.maximum(target, self._q_lo), self._q_hi)
             self._gait.phase = (self._gait.phase + 3.0 * dt) % 1.0
+            self._extra[:, ncmd:] = cmd  # no gait command: the task's target velocity
         self._last_action = a
-        self._extra[:, len(FOOT_VEL_CHANNELS):] = cmd
         ok = self._simulate()
         raw = self._raw
         sensors = self._sensors(raw)
@@ -248,8 +259,8 @@ class QuadrupedEnv(TerrainEnv):
         termination = self._termination(ok)
         fell = termination is not None
         if ok:
-            gyro = d.sensordata[self._cols["gyro"]]  # trunk angular velocity, trunk frame
-            reward, terms = self._task.reward(self._heading_velocity(), gyro, slip, energy,
+            # gyro: trunk angular velocity in the trunk frame (noise-free, for the reward)
+            reward, terms = self._task.reward(self._heading_velocity(), self._v_gyro, slip, energy,
                                               fell, dt)
         else:
             reward, terms = self._task.reward(np.zeros(2), np.zeros(3), 0.0, 0.0, True, dt)
@@ -275,27 +286,26 @@ class QuadrupedEnv(TerrainEnv):
 
     def _heading_velocity(self) -> np.ndarray:
         """Trunk velocity (x, y) in the yaw-only heading frame."""
-        w, x, y, z = self.data.sensordata[self._cols["true_quat"]]
-        yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-        v = self.data.sensordata[self._cols["true_vel"]]
-        c, s = np.cos(yaw), np.sin(yaw)
-        return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]])
+        w, x, y, z = self._v_quat.tolist()
+        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        vx, vy, _ = self._v_vel.tolist()
+        c, s = math.cos(yaw), math.sin(yaw)
+        return np.array([c * vx + s * vy, -s * vx + c * vy])
 
     def _termination(self, ok: bool) -> str | None:
         if not ok:
             return "physics_error"
-        d = self.data
-        x, y, z = d.xpos[self.robot.trunk_id]
-        x0, x1, y0, y1 = self.arena.bounds
+        x, y, z = self._v_trunk_pos.tolist()
+        x0, x1, y0, y1 = self._bounds
         if not (x0 <= x <= x1 and y0 <= y <= y1):
             return "off_arena"
-        feet_z = float(d.site_xpos[self.robot.foot_site_ids, 2].min())
-        up_z = float(d.xmat[self.robot.trunk_id][8])
+        feet_z = float(self._v_site_xpos[self.robot.foot_site_ids, 2].min())
+        up_z = float(self._v_trunk_mat[8])
         return self._task.fallen(float(z), feet_z, up_z, self.robot.standing_height)
 
     def _observation(self, s: np.ndarray) -> np.ndarray:
         c, last, o = self._ch, s[-1], self._obs_buf
-        w, x, y, z = self.data.sensordata[self._cols["true_quat"]].tolist()
+        w, x, y, z = self._v_quat.tolist()
         o[0:3] = (2 * (w * y - x * z), -2 * (w * x + y * z), 2 * (x * x + y * y) - 1)
         o[3:6] = last[c["gyro_x"] : c["gyro_x"] + 3]  # gravity above: world -z, trunk frame
         jp = c["joint_pos_FL_hip"]
@@ -309,10 +319,9 @@ class QuadrupedEnv(TerrainEnv):
         return o.copy()
 
     def _info(self, sensors: np.ndarray, slip: float, termination: str | None) -> dict[str, Any]:
-        d = self.data
-        x, y, z = (float(v) for v in d.xpos[self.robot.trunk_id])
-        feet = d.site_xpos[self.robot.foot_site_ids]
-        ids = [self._material_id(float(p[0]), float(p[1])) for p in feet]
+        x, y, z = self._v_trunk_pos.tolist()
+        feet = self._v_site_xpos[self.robot.foot_site_ids].tolist()
+        ids = [self._material_id(p[0], p[1]) for p in feet]
         ids.append(self._material_id(x, y))
         names = self.arena.material_names
         return {
@@ -322,7 +331,7 @@ class QuadrupedEnv(TerrainEnv):
             "feet_terrain": tuple(names[k] if k >= 0 else None for k in ids[:4]),
             "command": self._task.command.copy(),
             "position": np.array([x, y, z]),
-            "velocity": d.sensordata[self._cols["true_vel"]].copy(),
+            "velocity": self._v_vel.copy(),
             "foot_slip": slip,
             "termination": termination,
             "physics_error": termination == "physics_error",
