@@ -99,12 +99,14 @@ class TrotGenerator:
         level_gains: tuple[float, float] = (0.0, 1.0),
         vertical_gain: float = 0.0,
         duty: float = 0.5,
+        smoothing_s: float = 0.25,
     ) -> None:
         self.robot = robot
         self.foot_x = foot_x
         self.yaw_gain = yaw_gain
         self.level_kp, self.level_ki = level_gains
         self.duty = duty
+        self.smoothing_s = smoothing_s
         self.vertical_gain = vertical_gain
         g = robot.kinematics.geometry
         self._hip_xy = g.hip[:, :2] + np.stack((np.zeros(4), g.thigh[:, 1]), axis=1)
@@ -123,6 +125,7 @@ class TrotGenerator:
         self.heading = yaw
         self._level_int = np.zeros(2)  # integrated (roll, pitch) trims
         self._last_q: np.ndarray | None = None
+        self._filtered: tuple[float, ...] | None = None
         self.yaw_rate_cmd = 0.0  # yaw rate actually commanded after heading feedback
 
     def foot_targets(self, cmd: GaitCommand, phase: float, rp_trim: tuple[float, float],
@@ -154,12 +157,31 @@ class TrotGenerator:
                      + out[:, 1] * math.sin(rp_trim[0]))
         return out
 
+    def _smooth(self, cmd: GaitCommand, duration: float) -> GaitCommand:
+        """First-order low-pass of the command (time constant ``smoothing_s``).
+
+        Why: a gait switch at a terrain border (or a jumpy RL action) changes step height,
+        frequency and stride at once; unfiltered, the swing feet jump and the robot tipped
+        over at the concrete -> snow border in 3 of 4 runs.
+        """
+        height = self.robot.standing_height if cmd.body_height is None else cmd.body_height
+        new = (cmd.vx, cmd.vy, cmd.yaw_rate, cmd.step_freq, cmd.step_height, height,
+               cmd.stance_width)
+        if self._filtered is None or self.smoothing_s <= 0:
+            self._filtered = new
+        else:
+            k = duration / (self.smoothing_s + duration)
+            self._filtered = tuple(f + k * (n - f) for f, n in zip(self._filtered, new,
+                                                                   strict=True))
+        return GaitCommand(*self._filtered)
+
     def step_target(self, cmd: GaitCommand, quat: np.ndarray, duration: float) -> np.ndarray:
         """Advance the oscillator by ``duration`` s; joint targets ``[12]`` for its end.
 
         ``quat`` is the trunk orientation from the IMU (w, x, y, z). Holding this target over
         a 20 ms control step walks as well as interpolating it (tested), and costs one IK call.
         """
+        cmd = self._smooth(cmd, duration)
         roll, pitch, yaw = _quat_to_rpy(quat)
         self.heading += cmd.yaw_rate * duration
         err = (self.heading - yaw + math.pi) % (2.0 * math.pi) - math.pi
