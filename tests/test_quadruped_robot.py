@@ -139,3 +139,17 @@ def test_trot_walks_30_s(vx: float) -> None:
     robot = QuadrupedModel.from_model(_plane(str(QUADRUPED_XML)), QuadrupedSpec(), "plane")
     fell, x, _ = _walk(robot, vx, 30.0)
     assert not fell and x > 0.5 * vx * 30.0
+
+
+def test_gait_command_is_smoothed() -> None:
+    """A jump in the gait command (terrain switch, RL action) reaches the legs gradually."""
+    robot = QuadrupedModel.load()
+    level = np.array([1.0, 0.0, 0.0, 0.0])
+    jumps = {}
+    for tau in (0.0, 0.25):
+        gen = TrotGenerator(robot, smoothing_s=tau)
+        for _ in range(20):
+            q_prev = gen.step_target(GaitCommand(vx=0.3, step_height=0.04), level, 0.02)
+        q = gen.step_target(GaitCommand(vx=1.0, step_height=0.12, step_freq=4.0), level, 0.02)
+        jumps[tau] = float(np.abs(q - q_prev).max())
+    assert jumps[0.25] < 0.5 * jumps[0.0]
