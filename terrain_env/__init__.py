@@ -10,12 +10,12 @@ __version__ = "0.1.0"
 
 register(
     id="terrain_env/Rover-v0",
-    entry_point="terrain_env.envs.rover:RoverEnv",
+    entry_point="terrain_env.envs.factory:make_rover",
     max_episode_steps=3000,
 )
 
 register(
     id="terrain_env/Quadruped-v0",
-    entry_point="terrain_env.envs.quadruped:QuadrupedEnv",
+    entry_point="terrain_env.envs.factory:make_quadruped",
     max_episode_steps=1500,
 )

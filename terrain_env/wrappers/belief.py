@@ -1,0 +1,264 @@
+"""``TerrainBelief``: a terrain belief in the loop, appended to the observation.
+
+The wrapper feeds every step's ``info["sensors"]`` (``[frame_skip, C]`` at ``sensor_rate_hz``)
+to an online classifier and appends the newest belief to the observation, so a controller or an
+RL policy can use what a real robot could know about the ground. Sources (DESIGN section 5):
+
+======================  ========================================================================
+``"none"``              observation unchanged (blind); info still has ``belief`` = None
+``"uniform"``           same shape as a classifier's belief, no information (ablation)
+``"oracle"``            one-hot true material over ``classes`` (default: the layout's
+                        materials), or for a multi-label shape the true
+                        (roughness, slippage, softness, slope) vector, masks filled with 0.5
+classifier object       a fitted ``WindowClassifier`` (run by ``OnlineClassifier`` at its own
+                        rate and window, every ``hop_s``) or an ``OnlineTerrainClassifier``
+path                    a model saved by ``classifiers.io.save``
+======================  ========================================================================
+
+Before the first full window the belief is uniform. ``info`` gains ``belief`` (the appended
+vector, None when blind), ``belief_age_s`` (seconds since the window the belief came from ended;
+0 for the oracle, inf before the first window) and ``belief_correct`` (argmax names the true
+material; multi-label: mean accuracy over the unmasked labels; None when there is no truth or
+no belief yet). Errors about the source are raised here, at construction, never mid-episode.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from classifiers.base import LABEL_NAMES, OnlineTerrainClassifier, WindowClassifier
+from classifiers.online import OnlineClassifier
+
+SOURCES = ("none", "uniform", "oracle")
+
+
+def _torch_modules(obj: Any) -> list:
+    """The ``torch.nn.Module`` attributes of a classifier (empty when torch is not used)."""
+    import sys
+
+    if "torch" not in sys.modules:
+        return []
+    import torch
+
+    return [v for v in vars(obj).values() if isinstance(v, torch.nn.Module)]
+
+
+class TerrainBelief(gym.Wrapper):
+    """Append a terrain belief from ``source`` to a Box (or Dict) observation.
+
+    Arguments: ``source`` (see the module docstring), ``classes`` (oracle/uniform only: the
+    names the belief ranges over; ``classifiers.LABEL_NAMES`` gives the multi-label shape;
+    default the layout's materials), ``window_s`` / ``hop_s`` (online settings for a window
+    classifier; the window must be the fitted one), ``smoothing`` (EMA weight of the previous
+    belief in [0, 1); per window for a window classifier, per step for a protocol object),
+    ``torch_threads`` (threads for a torch model; 1 so vector-env workers do not oversubscribe).
+    ``cautious`` fallbacks belong to the controller, not here.
+    """
+
+    def __init__(self, env: gym.Env, source: str | os.PathLike | WindowClassifier |
+                 OnlineTerrainClassifier = "none", classes: Sequence[str] | None = None,
+                 window_s: float | None = None, hop_s: float | None = None,
+                 smoothing: float = 0.0, torch_threads: int | None = 1):
+        super().__init__(env)
+        base = env.unwrapped
+        self.rate_hz = float(base.sensor_rate_hz)
+        self.env_channels = tuple(base.sensor_channels)
+        self.layout_classes = tuple(base.layout.materials)
+        if not 0 <= smoothing < 1:
+            raise ValueError(f"smoothing must be in [0, 1), got {smoothing!r}")
+        self.smoothing = float(smoothing)
+        self.online: OnlineTerrainClassifier | None = None
+        self._cols: np.ndarray | None = None
+        self.mode = self._resolve(source, classes, window_s, hop_s, torch_threads)
+        self.multilabel = self.belief_classes == LABEL_NAMES
+        n = len(self.belief_classes)
+        self._uniform = np.full(n, 1.0 / n if not self.multilabel else 0.5, np.float32) \
+            if n else np.zeros(0, np.float32)
+        self._class_index = {c: i for i, c in enumerate(self.belief_classes)}
+        self._build_spaces()
+        self.belief = self._uniform.copy()
+        self.belief_age_s = float("inf")
+        self._has_belief = False
+
+    # -- construction ------------------------------------------------------------------------
+    def _resolve(self, source, classes, window_s, hop_s, torch_threads) -> str:
+        if isinstance(source, str) and source in SOURCES:
+            if window_s is not None or hop_s is not None:
+                raise ValueError(f"window_s/hop_s apply to a classifier, not to {source!r}")
+            if source == "none":
+                if classes is not None:
+                    raise ValueError("classes has no meaning for belief source 'none'")
+                self.belief_classes: tuple[str, ...] = ()
+            else:
+                self.belief_classes = tuple(classes) if classes is not None \
+                    else self.layout_classes
+                if not self.belief_classes:
+                    raise ValueError("classes must name at least one class")
+            return source
+        if classes is not None:
+            raise ValueError("classes is set by the classifier; pass it only with "
+                             "'oracle' or 'uniform'")
+        if isinstance(source, str | os.PathLike):
+            path = os.fspath(source)
+            if not os.path.isfile(path):
+                raise ValueError(f"unknown belief source {path!r}: not one of {list(SOURCES)} "
+                                 f"and no model file at that path")
+            from classifiers import io
+
+            source = io.load(path)
+        if isinstance(source, WindowClassifier):
+            hop = 0.05 if hop_s is None else hop_s
+            smooth, self.smoothing = self.smoothing, 0.0  # the online classifier smooths
+            online = OnlineClassifier(source, self.rate_hz, self.env_channels, window_s, hop,
+                                      smooth)  # raises on missing channels
+            self._prepare_torch(source, torch_threads)
+        elif isinstance(source, OnlineTerrainClassifier):
+            if window_s is not None or hop_s is not None:
+                raise ValueError("window_s/hop_s cannot be changed on an online classifier "
+                                 "object; set them when building it")
+            online = source
+            if abs(float(online.sample_rate_hz) - self.rate_hz) > 1e-6:
+                raise ValueError(f"online classifier expects a {online.sample_rate_hz} Hz "
+                                 f"stream but the env streams at {self.rate_hz} Hz")
+            missing = [c for c in online.channels if c not in self.env_channels]
+            if missing:
+                raise ValueError(f"the env lacks channels {missing} that the classifier reads; "
+                                 f"env channels: {list(self.env_channels)}")
+            self._prepare_torch(getattr(online, "clf", online), torch_threads)
+        else:
+            raise ValueError(f"unknown belief source {source!r}; allowed: {list(SOURCES)}, a "
+                             f"fitted WindowClassifier, an OnlineTerrainClassifier or a path")
+        if tuple(online.channels) != self.env_channels:
+            self._cols = np.array([self.env_channels.index(c) for c in online.channels])
+        self.online = online
+        self.belief_classes = tuple(str(c) for c in online.classes)
+        if self.belief_classes != LABEL_NAMES:
+            foreign = [c for c in self.layout_classes if c not in self.belief_classes]
+            if foreign:
+                gym.logger.warn(f"the classifier does not know the layout's materials {foreign}"
+                                f"; belief_correct is False there")
+        return "classifier"
+
+    def _prepare_torch(self, clf: Any, threads: int | None) -> None:
+        mods = _torch_modules(clf)
+        for m in mods:
+            m.eval()
+        self._torch = bool(mods)
+        if mods and threads is not None:
+            import torch
+
+            torch.set_num_threads(int(threads))
+
+    def _build_spaces(self) -> None:
+        n = len(self.belief_classes)
+        space = self.env.observation_space
+        structure = dict(getattr(self.env.unwrapped, "observation_structure", {}))
+        if n == 0:
+            self.observation_space = space
+        elif isinstance(space, spaces.Box) and len(space.shape) == 1:
+            low = np.concatenate([space.low, np.zeros(n, space.dtype)])
+            high = np.concatenate([space.high, np.ones(n, space.dtype)])
+            self.observation_space = spaces.Box(low, high, dtype=space.dtype)
+            structure["belief"] = slice(space.shape[0], space.shape[0] + n)
+        elif isinstance(space, spaces.Dict):
+            if "belief" in space.spaces:
+                raise ValueError("the env's Dict observation already has a 'belief' key")
+            self.observation_space = spaces.Dict({**space.spaces, "belief": spaces.Box(
+                0.0, 1.0, (n,), np.float32)})
+        else:
+            raise ValueError(f"TerrainBelief needs a 1-D Box or a Dict observation space, got "
+                             f"{space}")
+        self.observation_structure: dict[str, slice] = structure
+
+    # -- belief ------------------------------------------------------------------------------
+    def _truth(self, info: dict) -> np.ndarray | None:
+        if self.multilabel:
+            lab = np.asarray(info["terrain_labels"], np.float32)
+            return None if np.all(np.isnan(lab)) else np.where(np.isnan(lab), 0.5, lab)
+        i = self._class_index.get(info.get("terrain"))
+        if i is None:
+            return None
+        one = np.zeros(len(self.belief_classes), np.float32)
+        one[i] = 1.0
+        return one
+
+    def _update(self, info: dict, sensors: np.ndarray | None) -> None:
+        if self.mode == "oracle":
+            truth = self._truth(info)
+            self.belief = self._uniform.copy() if truth is None else truth
+            self.belief_age_s = 0.0
+            self._has_belief = truth is not None
+        elif self.mode == "classifier" and sensors is not None:
+            s = sensors if self._cols is None else sensors[:, self._cols]
+            if self._torch:
+                import torch
+
+                with torch.no_grad():
+                    b = self.online.update(s)
+            else:
+                b = self.online.update(s)
+            if b is not None:
+                b = np.asarray(b, np.float32)
+                if self.smoothing and self._has_belief:
+                    b = (self.smoothing * self.belief + (1 - self.smoothing) * b).astype(
+                        np.float32)
+                self.belief, self._has_belief = b, True
+                self.belief_age_s = float(getattr(self.online, "belief_age_s", 0.0))
+
+    def _correct(self, info: dict) -> float | bool | None:
+        if not self._has_belief or self.mode in ("none", "uniform"):
+            return None
+        if self.multilabel:
+            lab = np.asarray(info["terrain_labels"], np.float32)
+            keep = ~np.isnan(lab)
+            if not keep.any():
+                return None
+            return float(np.mean((self.belief[keep] >= 0.5) == (lab[keep] > 0.5)))
+        true = info.get("terrain")
+        if true is None:
+            return None
+        return self.belief_classes[int(np.argmax(self.belief))] == true
+
+    def _augment(self, obs, info: dict):
+        if self.mode == "none":
+            info.update(belief=None, belief_age_s=float("inf"), belief_correct=None)
+            return obs
+        info.update(belief=self.belief.copy(), belief_age_s=self.belief_age_s,
+                    belief_correct=self._correct(info))
+        if isinstance(obs, dict):
+            return {**obs, "belief": self.belief.copy()}
+        return np.concatenate([obs, self.belief.astype(obs.dtype, copy=False)])
+
+    # -- gymnasium API -----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        if self.online is not None:
+            self.online.reset()
+        self.belief = self._uniform.copy()
+        self.belief_age_s = float("inf")
+        self._has_belief = False
+        if self.mode == "oracle":
+            self._update(info, None)
+        return self._augment(obs, info), info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._update(info, info.get("sensors"))
+        return self._augment(obs, info), reward, terminated, truncated, info
+
+
+def find_belief(env: gym.Env) -> TerrainBelief | None:
+    """The ``TerrainBelief`` layer of a wrapper stack (gymnasium 1.x forwards no attributes)."""
+    e = env
+    while True:
+        if isinstance(e, TerrainBelief):
+            return e
+        if not isinstance(e, gym.Wrapper):
+            return None
+        e = e.env
