@@ -1,0 +1,1 @@
+"""Controllers: scripted terrain-aware schedulers (``scripted``) and RL agents (``rl``)."""

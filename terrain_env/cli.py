@@ -39,6 +39,47 @@ def _collect(args: argparse.Namespace) -> None:
     collect(args.robot, args.layout, speeds, args.runs, args.seconds, args.out, args.seed)
 
 
+def _train(args: argparse.Namespace) -> None:
+    import json
+
+    from terrain_env.experiments.train_classifier import train
+
+    params = json.loads(args.params) if args.params else {}
+    rep = train(args.method, args.dataset, args.out, args.window_s, args.hop_s, params,
+                args.rate_hz, seed=args.seed, report=args.report)
+    print(f"{args.method}: held-out-run accuracy {rep['accuracy']:.4f}, macro F1 "
+          f"{rep['macro_f1']:.3f}, {rep['latency_ms']:.2f} ms/window -> {args.out}")
+
+
+def _evaluate(args: argparse.Namespace) -> None:
+    from terrain_env.experiments.train_classifier import evaluate
+
+    rep = evaluate(args.model, args.dataset, args.hop_s, args.out)
+    per = ", ".join(f"{k} {v:.2f}" for k, v in rep["per_class_accuracy"].items())
+    print(f"accuracy {rep['accuracy']:.4f} (n={rep['n']}), ECE {rep['ece']:.3f}; {per}")
+
+
+def _compare(args: argparse.Namespace) -> None:
+    from terrain_env.experiments.compare import compare, markdown
+
+    summary = compare(args.robot, args.controller, args.belief, args.layouts.split(","),
+                      args.seeds, args.out, args.episodes_seed_offset, args.stripe_length,
+                      args.window_s, args.hop_s, args.smoothing, args.rover_mode, args.workers,
+                      not args.no_plots)
+    print(markdown(summary))
+
+
+def _train_policy(args: argparse.Namespace) -> None:
+    from policies.rl import train
+
+    belief = args.belief
+    if belief.startswith("classifier:"):
+        belief = belief.split(":", 1)[1]
+    path = train(args.robot, belief, args.steps, args.seed, args.out, args.algo, args.n_envs,
+                 args.layout, subprocess=args.subprocess, verbose=1)
+    print(f"model -> {path}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="terrain-env", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -70,6 +111,56 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--out", required=True)
     c.set_defaults(func=_collect)
+
+    t = sub.add_parser("train", help="train a named classifier on a dataset (split by run)")
+    t.add_argument("--method", default="sarcevic2023")
+    t.add_argument("--dataset", required=True)
+    t.add_argument("--out", required=True, help="model file (*.safetensors)")
+    t.add_argument("--window-s", type=float, default=1.0)
+    t.add_argument("--hop-s", type=float, default=0.05, help="hop between training windows")
+    t.add_argument("--rate-hz", type=float, default=None, help="resample to (default: dataset)")
+    t.add_argument("--params", default="", help='JSON, e.g. \'{"hidden_sizes": [10, 20]}\'')
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--report", default=None, help="JSON report (default: OUT with .json)")
+    t.set_defaults(func=_train)
+
+    e = sub.add_parser("evaluate", help="score a saved classifier on a dataset (all runs)")
+    e.add_argument("--model", required=True)
+    e.add_argument("--dataset", required=True)
+    e.add_argument("--hop-s", type=float, default=0.05)
+    e.add_argument("--out", default=None, help="JSON report")
+    e.set_defaults(func=_evaluate)
+
+    m = sub.add_parser("compare", help="controller x belief modes x seeds -> tables and plots")
+    m.add_argument("--robot", choices=["rover", "quadruped"], default="rover")
+    m.add_argument("--controller", default="scripted", help="scripted or an SB3 model.zip")
+    m.add_argument("--belief", default="none,oracle",
+                   help="comma-separated: none, uniform, oracle, classifier:MODEL")
+    m.add_argument("--layouts", default="sarcevic2023", help="comma-separated presets")
+    m.add_argument("--seeds", type=int, default=20)
+    m.add_argument("--episodes-seed-offset", type=int, default=10_000,
+                   help="first seed (held out from collection/tuning seeds)")
+    m.add_argument("--stripe-length", type=float, default=None, help="override (m)")
+    m.add_argument("--window-s", type=float, default=None, help="must equal the fitted one")
+    m.add_argument("--hop-s", type=float, default=None, help="online hop (default 0.05 s)")
+    m.add_argument("--smoothing", type=float, default=0.0, help="EMA weight of old belief")
+    m.add_argument("--rover-mode", choices=["argmax", "expected", "cautious"], default="argmax")
+    m.add_argument("--workers", type=int, default=1, help="processes over episodes")
+    m.add_argument("--no-plots", action="store_true")
+    m.add_argument("--out", required=True)
+    m.set_defaults(func=_compare)
+
+    r = sub.add_parser("train-policy", help="train an SB3 agent with a belief mode")
+    r.add_argument("--robot", choices=["rover", "quadruped"], default="rover")
+    r.add_argument("--belief", default="none", help="none, uniform, oracle or a model path")
+    r.add_argument("--steps", type=int, default=100_000)
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--algo", choices=["ppo", "sac"], default="ppo")
+    r.add_argument("--n-envs", type=int, default=4)
+    r.add_argument("--layout", default=None)
+    r.add_argument("--subprocess", action="store_true", help="SubprocVecEnv workers")
+    r.add_argument("--out", required=True)
+    r.set_defaults(func=_train_policy)
     return p
 
 

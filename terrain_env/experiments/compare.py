@@ -1,0 +1,406 @@
+"""``terrain-env compare``: one controller x belief modes x seeds on held-out layouts.
+
+Every belief mode drives the same episodes (same layouts, same seeds, so the same stripe orders,
+textures and sensor noise), which makes per-seed differences paired. Seeds start at
+``seed_offset`` (10_000 by default) so they are never the seeds a classifier or controller was
+tuned on; stripe layouts are shuffled, so each seed is a new course order. Writes under ``out``:
+``episodes.csv`` (one row per episode), ``summary.csv`` and ``summary.md`` (per mode: mean
+return with a 95 % t interval, gap to blind with a paired 95 % interval, share of the
+blind-to-oracle gap closed), ``timeline_<layout>.png`` (belief vs true terrain along the course)
+and ``trajectory_<layout>.png`` (paths over the terrain map, coloured by believed material).
+"""
+
+from __future__ import annotations
+
+import csv
+import io as _io
+import math
+import multiprocessing as mp
+import os
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from classifiers.base import LABEL_NAMES
+from terrain_env.terrain.layout import PRESETS, TerrainLayout
+from terrain_env.wrappers.belief import SOURCES, find_belief
+
+ROBOTS = ("rover", "quadruped")
+MAX_STEPS = {"rover": 3000, "quadruped": 1500}
+BLIND_MODES = ("none", "uniform")
+FAILURES = ("tipped", "lane_lost", "off_arena", "physics_error", "tilted", "fell_low")
+
+
+@dataclass(frozen=True)
+class BeliefMode:
+    """A belief mode of the comparison: its label in the tables and the wrapper source."""
+
+    label: str
+    source: str
+    kwargs: dict = field(default_factory=dict)
+
+
+def parse_beliefs(spec: str | Sequence[str], window_s: float | None = None,
+                  hop_s: float | None = None, smoothing: float = 0.0) -> list[BeliefMode]:
+    """``"none,uniform,classifier:PATH,oracle"`` -> modes; errors name the bad entry."""
+    items = spec.split(",") if isinstance(spec, str) else list(spec)
+    modes: list[BeliefMode] = []
+    for item in (s.strip() for s in items if s.strip()):
+        if item in SOURCES:
+            modes.append(BeliefMode(item, item))
+        elif item.startswith("classifier:"):
+            path = item.split(":", 1)[1]
+            if not os.path.isfile(path):
+                raise ValueError(f"belief {item!r}: no model file at {path!r}")
+            kw = {"smoothing": smoothing, "window_s": window_s, "hop_s": hop_s}
+            modes.append(BeliefMode("classifier", path, {k: v for k, v in kw.items()
+                                                         if v is not None}))
+        else:
+            raise ValueError(f"unknown belief mode {item!r}; allowed: {list(SOURCES)} or "
+                             f"classifier:PATH")
+    labels = [m.label for m in modes]
+    if len(set(labels)) != len(labels) or not modes:
+        raise ValueError(f"belief modes must be distinct and non-empty, got {labels}")
+    return modes
+
+
+def held_out_layout(preset: str, stripe_length_m: float | None = None) -> dict:
+    """Preset as a spec with shuffled stripes (and optionally another stripe length)."""
+    if preset not in PRESETS:
+        raise ValueError(f"unknown layout preset {preset!r}; allowed: {sorted(PRESETS)}")
+    spec = TerrainLayout.from_spec(preset).to_spec()
+    if spec["kind"] == "stripes":
+        spec["shuffle"] = True
+        if stripe_length_m is not None:
+            spec["length_m"] = float(stripe_length_m)
+    return spec
+
+
+def _oracle_classes(modes: Sequence[BeliefMode]) -> dict:
+    """Oracle/uniform take a classifier's shape when it is multi-label (like for like)."""
+    for m in modes:
+        if m.label == "classifier":
+            from classifiers import io
+
+            if io.load(m.source).multilabel:
+                return {"classes": LABEL_NAMES}
+    return {}
+
+
+# -- controllers -------------------------------------------------------------------------------
+class ScriptedController:
+    """Rover speed scheduler / quadruped gait scheduler; blind until a belief exists."""
+
+    def __init__(self, robot: str, env, blind: bool, rover_mode: str = "argmax"):
+        self.robot, self.wrapper = robot, find_belief(env)
+        if robot == "rover":
+            from policies.scripted.rover import RoverSpeedScheduler
+
+            self.sched = RoverSpeedScheduler(blind=True, mode=rover_mode) if blind else \
+                RoverSpeedScheduler.from_env(self.wrapper, mode=rover_mode)
+        else:
+            from policies.scripted.quadruped import GaitScheduler
+            from terrain_env.terrain.materials import get_material
+
+            self.sched = GaitScheduler(blind=blind)
+            names = self.wrapper.belief_classes if self.wrapper else ()
+            self._labels = None if self.wrapper is None or self.wrapper.multilabel else \
+                np.stack([get_material(c).label_vector for c in names]) if names else None
+        self.blind = blind
+
+    def act(self, obs: np.ndarray, info: dict) -> np.ndarray:
+        belief = None if self.blind or not np.isfinite(info.get("belief_age_s", math.inf)) \
+            else info["belief"]
+        if self.robot == "rover":
+            from terrain_env.robots.rover import MAX_SPEED
+
+            return np.array([self.sched.speed(belief) / MAX_SPEED, 0.0], np.float32)
+        if belief is not None and self._labels is not None:
+            belief = self._labels[int(np.argmax(belief))]
+        return self.sched.action(info["command"], belief)
+
+
+class ModelController:
+    """A trained SB3 model (``policies.rl.load_policy``), deterministic actions."""
+
+    def __init__(self, path: str, env):
+        from policies.rl import load_policy
+
+        self.policy = load_policy(path, env.observation_space)
+
+    def act(self, obs: np.ndarray, info: dict) -> np.ndarray:
+        return self.policy(obs)
+
+
+# -- episodes ----------------------------------------------------------------------------------
+def _make_env(robot: str, layout: dict, mode: BeliefMode, extra: dict):
+    from gymnasium.wrappers import TimeLimit
+
+    from terrain_env.envs.factory import make_quadruped, make_rover
+
+    make = make_rover if robot == "rover" else make_quadruped
+    kw = {**extra, **mode.kwargs} if mode.source in ("oracle", "uniform") else mode.kwargs
+    env = make(layout=layout, belief=mode.source, belief_kwargs=kw)
+    return TimeLimit(env, MAX_STEPS[robot])
+
+
+def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, controller: str,
+                seed: int, oracle_kw: dict, rover_mode: str = "argmax",
+                record: bool = False) -> dict:
+    """One episode -> a row of ``episodes.csv`` (and the trace for the plots if ``record``)."""
+    env = _make_env(robot, layout, mode, oracle_kw)
+    base = env.unwrapped
+    if controller == "scripted":
+        ctrl = ScriptedController(robot, env, mode.label in BLIND_MODES, rover_mode)
+    else:
+        ctrl = ModelController(controller, env)
+    obs, info = env.reset(seed=seed)
+    acc = [base.sensor_channels.index(f"acc_{a}") for a in "xyz"]
+    sums: dict[str, float] = {}
+    ret, steps, sq, n_sq = 0.0, 0, 0.0, 0
+    correct, ages, trace = [], [], {"x": [], "y": [], "true": [], "believed": [], "p": []}
+    term = trunc = False
+    while not (term or trunc):
+        obs, r, term, trunc, info = env.step(ctrl.act(obs, info))
+        ret += r
+        steps += 1
+        for k, v in info.items():
+            if k.startswith("reward_"):
+                sums[k] = sums.get(k, 0.0) + float(v)
+        a = info["sensors"][:, acc]
+        sq += float(((a - a.mean(axis=0)) ** 2).sum())
+        n_sq += a.size
+        if info.get("belief_correct") is not None:
+            correct.append(float(info["belief_correct"]))
+        if np.isfinite(info.get("belief_age_s", math.inf)):
+            ages.append(info["belief_age_s"])
+        if record:
+            w = find_belief(env)
+            b = info.get("belief")
+            trace["x"].append(float(info["position"][0]))
+            trace["y"].append(float(info["position"][1]))
+            trace["true"].append(info["terrain"])
+            has = b is not None and np.isfinite(info.get("belief_age_s", math.inf))
+            trace["believed"].append(w.belief_classes[int(np.argmax(b))]
+                                     if has and not w.multilabel else None)
+            trace["p"].append(float(np.max(b)) if has else float("nan"))
+    termination = info.get("termination")
+    cfg = base.task_config
+    row = {"belief": mode.label, "seed": seed, "layout": layout_name, "return": ret,
+           **sums,
+           "success": int(termination == "finished" if robot == "rover" else termination is None),
+           "time_s": steps * base.dt, "vibration": math.sqrt(sq / max(n_sq, 1)),
+           "energy": -sums.get("reward_energy", 0.0) / cfg.energy_weight,
+           "falls": int(termination in FAILURES),
+           "online_accuracy": float(np.mean(correct)) if correct else float("nan"),
+           "belief_age_s": float(np.mean(ages)) if ages else float("nan"),
+           "termination": termination or "time_limit"}
+    if record:
+        tm = base.arena.tilemap
+        trace["map"] = (tm.x_edges.copy(), tm.y_edges.copy(), tm.materials,
+                        tm.tile_material.copy())
+        row["_trace"] = trace
+    env.close()
+    return row
+
+
+def _job(args: tuple) -> dict:
+    return run_episode(*args)
+
+
+# -- statistics --------------------------------------------------------------------------------
+def ci95(x: np.ndarray) -> float:
+    """Half-width of the 95 % t confidence interval of the mean (nan below 2 samples)."""
+    from scipy import stats
+
+    x = np.asarray(x, float)
+    if len(x) < 2:
+        return float("nan")
+    return float(stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
+
+
+def summarise(rows: list[dict]) -> list[dict]:
+    """Per belief mode: means, CIs, gap to blind (paired by layout and seed), share closed."""
+    modes = list(dict.fromkeys(r["belief"] for r in rows))
+    by = {m: {(r["layout"], r["seed"]): r for r in rows if r["belief"] == m} for m in modes}
+    blind = next((m for m in BLIND_MODES if m in by), None)
+    mean = {m: float(np.mean([r["return"] for r in by[m].values()])) for m in modes}
+    out = []
+    for m in modes:
+        ret = np.array([r["return"] for r in by[m].values()])
+        s = {"belief": m, "n": len(ret), "return_mean": mean[m], "return_ci95": ci95(ret)}
+        for k in ("success", "time_s", "vibration", "energy", "falls", "online_accuracy",
+                  "belief_age_s"):
+            v = np.array([r[k] for r in by[m].values()], float)
+            s[k] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
+        if blind is not None:
+            keys = sorted(set(by[m]) & set(by[blind]))
+            d = np.array([by[m][k]["return"] - by[blind][k]["return"] for k in keys])
+            s["gap_to_blind"] = float(d.mean()) if len(d) else float("nan")
+            s["gap_ci95"] = ci95(d)
+            s["gain_pct"] = 100 * s["gap_to_blind"] / abs(mean[blind]) if mean[blind] else \
+                float("nan")
+            full = mean.get("oracle", float("nan")) - mean[blind]
+            s["share_closed"] = s["gap_to_blind"] / full if full and np.isfinite(full) else \
+                float("nan")
+        out.append(s)
+    return out
+
+
+def markdown(summary: list[dict]) -> str:
+    head = ("| belief | n | return (95 % CI) | gap to blind (paired 95 % CI) | gain % | "
+            "share closed | success | falls | online acc | belief age s |")
+    lines = [head, "|" + " --- |" * 10]
+    for s in summary:
+        g = s.get("gap_to_blind", float("nan"))
+        lines.append(
+            f"| {s['belief']} | {s['n']} | {s['return_mean']:.3f} ± {s['return_ci95']:.3f} | "
+            f"{g:+.3f} ± {s.get('gap_ci95', float('nan')):.3f} | "
+            f"{s.get('gain_pct', float('nan')):+.1f} | {s.get('share_closed', float('nan')):.2f}"
+            f" | {s['success']:.2f} | {s['falls']:.2f} | {s['online_accuracy']:.3f} | "
+            f"{s['belief_age_s']:.2f} |")
+    return "\n".join(lines)
+
+
+def _write_text(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "w", newline="") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def _csv_text(rows: list[dict]) -> str:
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    buf = _io.StringIO()
+    w = csv.DictWriter(buf, keys, restval="")
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+# -- plots -------------------------------------------------------------------------------------
+def _colour(name: str | None) -> tuple:
+    from terrain_env.terrain.materials import MATERIALS
+
+    return MATERIALS[name].rgba if name in MATERIALS else (1.0, 1.0, 1.0, 1.0)
+
+
+def _save_fig(fig, path: Path) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png")
+    os.close(fd)
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, path)
+
+
+def plot_timeline(traces: dict, path: Path, title: str) -> None:
+    """Per mode: true material (upper band) and believed argmax (lower band) along the course."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    modes = [m for m, t in traces.items() if any(b is not None for b in t["believed"])]
+    modes = modes or list(traces)[:1]
+    fig, axes = plt.subplots(len(modes), 1, figsize=(11, 1.6 * len(modes) + 0.8), squeeze=False)
+    for ax, m in zip(axes[:, 0], modes, strict=True):
+        t = traces[m]
+        x = np.asarray(t["x"])
+        dx = np.diff(x, append=x[-1] if len(x) else 0)
+        for row, key in ((1, "true"), (0, "believed")):
+            ax.bar(x, 0.9, width=np.maximum(dx, 1e-3), bottom=row, align="edge",
+                   color=[_colour(n) for n in t[key]], linewidth=0)
+        ax.plot(x, np.asarray(t["p"]) * 0.9, "k-", lw=0.6, label="max belief")
+        ax.set_yticks([0.45, 1.45], ["believed", "true"])
+        ax.set_ylabel(m)
+    names = sorted({n for t in traces.values() for n in t["true"] + t["believed"] if n})
+    handles = [plt.Rectangle((0, 0), 1, 1, color=_colour(n)) for n in names]
+    axes[0, 0].legend(handles, names, ncol=min(len(names), 8), fontsize=7, loc="lower left",
+                      bbox_to_anchor=(0, 1.02))
+    axes[-1, 0].set_xlabel("course x (m)")
+    fig.suptitle(title, y=0.995, fontsize=9)
+    fig.tight_layout()
+    _save_fig(fig, path)
+    plt.close(fig)
+
+
+def plot_trajectory(traces: dict, path: Path, title: str) -> None:
+    """Terrain map (tiles in material colours) with each mode's path, dots = believed material."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(11, 3.2))
+    xe, ye, mats, tiles = next(iter(traces.values()))["map"]
+    for i in range(len(xe) - 1):
+        for j in range(len(ye) - 1):
+            ax.add_patch(plt.Rectangle((xe[i], ye[j]), xe[i + 1] - xe[i], ye[j + 1] - ye[j],
+                                       color=_colour(mats[tiles[i, j]]), alpha=0.5, lw=0))
+            ax.text((xe[i] + xe[i + 1]) / 2, ye[-1] - 0.3, mats[tiles[i, j]], ha="center",
+                    fontsize=7)
+    for k, (m, t) in enumerate(traces.items()):
+        x, y = np.asarray(t["x"]), np.asarray(t["y"]) + 0.25 * (k - (len(traces) - 1) / 2)
+        ax.plot(x, y, "k-", lw=0.5)
+        ax.scatter(x[::5], y[::5], s=5, c=[_colour(n or "") for n in t["believed"][::5]],
+                   edgecolors="none")
+        ax.text(x[0] - 0.2, y[0], m, ha="right", fontsize=7)
+    ax.set_xlim(xe[0] - 2.5, xe[-1])
+    ax.set_ylim(ye[0], ye[-1])
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m), modes offset")
+    ax.set_title(title + " (dots: believed material)", fontsize=9)
+    fig.tight_layout()
+    _save_fig(fig, path)
+    plt.close(fig)
+
+
+# -- driver ------------------------------------------------------------------------------------
+def compare(robot: str, controller: str, beliefs: str | Sequence[str], layouts: Sequence[str],
+            seeds: int, out: str | os.PathLike, seed_offset: int = 10_000,
+            stripe_length_m: float | None = None, window_s: float | None = None,
+            hop_s: float | None = None, smoothing: float = 0.0, rover_mode: str = "argmax",
+            workers: int = 1, plots: bool = True, progress: bool = True) -> list[dict]:
+    """Run the comparison, write the files, return the summary rows."""
+    if robot not in ROBOTS:
+        raise ValueError(f"unknown robot {robot!r}; allowed: {list(ROBOTS)}")
+    if controller != "scripted" and not os.path.isfile(controller):
+        raise ValueError(f"controller must be 'scripted' or a path to an SB3 model, got "
+                         f"{controller!r} (no such file)")
+    if seeds < 1:
+        raise ValueError(f"seeds must be >= 1, got {seeds!r}")
+    modes = parse_beliefs(beliefs, window_s, hop_s, smoothing)
+    specs = {name: held_out_layout(name, stripe_length_m) for name in layouts}
+    okw = _oracle_classes(modes)
+    jobs = [(robot, name, spec, m, controller, seed_offset + s, okw, rover_mode, s == 0)
+            for name, spec in specs.items() for s in range(seeds) for m in modes]
+    # build one env per mode first: a bad source fails here, before any episode runs
+    for m in modes:
+        _make_env(robot, next(iter(specs.values())), m, okw).close()
+    if workers > 1:
+        with mp.get_context("spawn").Pool(workers) as pool:
+            rows = list(tqdm(pool.imap(_job, jobs), total=len(jobs), desc="compare",
+                             disable=not progress))
+    else:
+        rows = [_job(j) for j in tqdm(jobs, desc="compare", disable=not progress)]
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.mkdir(exist_ok=True)
+    traces = {}
+    for r in rows:
+        t = r.pop("_trace", None)
+        if t is not None:
+            traces.setdefault(r["layout"], {})[r["belief"]] = t
+    summary = summarise(rows)
+    _write_text(out / "episodes.csv", _csv_text(rows))
+    _write_text(out / "summary.csv", _csv_text(summary))
+    _write_text(out / "summary.md", markdown(summary) + "\n")
+    if plots:
+        for name, tr in traces.items():
+            plot_timeline(tr, out / f"timeline_{name}.png", f"{robot} on {name}, seed "
+                          f"{seed_offset}")
+            plot_trajectory(tr, out / f"trajectory_{name}.png", f"{robot} on {name}")
+    return summary
