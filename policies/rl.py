@@ -20,6 +20,11 @@ from typing import Any
 import numpy as np
 
 ENV_IDS = {"rover": "terrain_env/Rover-v0", "quadruped": "terrain_env/Quadruped-v0"}
+
+
+def _env_id(robot: str) -> str:
+    """``module:id`` so that subprocess workers import (and register) the package first."""
+    return f"terrain_env:{ENV_IDS[robot]}"
 ALGOS = ("ppo", "sac")
 
 
@@ -44,7 +49,7 @@ def make_vec(robot: str, belief: Any = "none", n_envs: int = 1, seed: int = 0,
 
     if robot not in ENV_IDS:
         raise ValueError(f"unknown robot {robot!r}; allowed: {list(ENV_IDS)}")
-    return make_vec_env(ENV_IDS[robot], n_envs=n_envs, seed=seed,
+    return make_vec_env(_env_id(robot), n_envs=n_envs, seed=seed,
                         env_kwargs=_env_kwargs(robot, belief, layout, belief_kwargs),
                         vec_env_cls=SubprocVecEnv if subprocess else DummyVecEnv)
 

@@ -68,9 +68,9 @@ def parse_beliefs(spec: str | Sequence[str], window_s: float | None = None,
     return modes
 
 
-def held_out_layout(preset: str, stripe_length_m: float | None = None) -> dict:
-    """Preset as a spec with shuffled stripes (and optionally another stripe length)."""
-    if preset not in PRESETS:
+def held_out_layout(preset: str | dict, stripe_length_m: float | None = None) -> dict:
+    """Preset (or spec) with shuffled stripes (and optionally another stripe length)."""
+    if isinstance(preset, str) and preset not in PRESETS:
         raise ValueError(f"unknown layout preset {preset!r}; allowed: {sorted(PRESETS)}")
     spec = TerrainLayout.from_spec(preset).to_spec()
     if spec["kind"] == "stripes":
@@ -137,7 +137,8 @@ class ModelController:
 
 
 # -- episodes ----------------------------------------------------------------------------------
-def _make_env(robot: str, layout: dict, mode: BeliefMode, extra: dict):
+def _make_env(robot: str, layout: dict, mode: BeliefMode, extra: dict,
+              max_steps: int | None = None):
     from gymnasium.wrappers import TimeLimit
 
     from terrain_env.envs.factory import make_quadruped, make_rover
@@ -145,14 +146,14 @@ def _make_env(robot: str, layout: dict, mode: BeliefMode, extra: dict):
     make = make_rover if robot == "rover" else make_quadruped
     kw = {**extra, **mode.kwargs} if mode.source in ("oracle", "uniform") else mode.kwargs
     env = make(layout=layout, belief=mode.source, belief_kwargs=kw)
-    return TimeLimit(env, MAX_STEPS[robot])
+    return TimeLimit(env, max_steps or MAX_STEPS[robot])
 
 
 def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, controller: str,
                 seed: int, oracle_kw: dict, rover_mode: str = "argmax",
-                record: bool = False) -> dict:
+                record: bool = False, max_steps: int | None = None) -> dict:
     """One episode -> a row of ``episodes.csv`` (and the trace for the plots if ``record``)."""
-    env = _make_env(robot, layout, mode, oracle_kw)
+    env = _make_env(robot, layout, mode, oracle_kw, max_steps)
     base = env.unwrapped
     if controller == "scripted":
         ctrl = ScriptedController(robot, env, mode.label in BLIND_MODES, rover_mode)
@@ -359,11 +360,13 @@ def plot_trajectory(traces: dict, path: Path, title: str) -> None:
 
 
 # -- driver ------------------------------------------------------------------------------------
-def compare(robot: str, controller: str, beliefs: str | Sequence[str], layouts: Sequence[str],
+def compare(robot: str, controller: str, beliefs: str | Sequence[str],
+            layouts: Sequence[str | dict],
             seeds: int, out: str | os.PathLike, seed_offset: int = 10_000,
             stripe_length_m: float | None = None, window_s: float | None = None,
             hop_s: float | None = None, smoothing: float = 0.0, rover_mode: str = "argmax",
-            workers: int = 1, plots: bool = True, progress: bool = True) -> list[dict]:
+            workers: int = 1, plots: bool = True, progress: bool = True,
+            max_steps: int | None = None) -> list[dict]:
     """Run the comparison, write the files, return the summary rows."""
     if robot not in ROBOTS:
         raise ValueError(f"unknown robot {robot!r}; allowed: {list(ROBOTS)}")
@@ -373,9 +376,11 @@ def compare(robot: str, controller: str, beliefs: str | Sequence[str], layouts: 
     if seeds < 1:
         raise ValueError(f"seeds must be >= 1, got {seeds!r}")
     modes = parse_beliefs(beliefs, window_s, hop_s, smoothing)
-    specs = {name: held_out_layout(name, stripe_length_m) for name in layouts}
+    specs = {(lay if isinstance(lay, str) else f"custom{i}"): held_out_layout(lay, stripe_length_m)
+             for i, lay in enumerate(layouts)}
     okw = _oracle_classes(modes)
-    jobs = [(robot, name, spec, m, controller, seed_offset + s, okw, rover_mode, s == 0)
+    jobs = [(robot, name, spec, m, controller, seed_offset + s, okw, rover_mode, s == 0,
+             max_steps)
             for name, spec in specs.items() for s in range(seeds) for m in modes]
     # build one env per mode first: a bad source fails here, before any episode runs
     for m in modes:

@@ -1,0 +1,94 @@
+"""terrain-env compare: same episodes per belief mode, tables, statistics, plots, bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from classifiers import io
+from classifiers.evaluate import train_on_dataset
+from terrain_env.experiments import compare as cmp
+from terrain_env.experiments.collect import collect
+
+SHORT = {"kind": "stripes", "materials": ["concrete", "sand", "grass"], "length_m": 2.0}
+
+
+def _rows(path) -> list[dict]:
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_quadruped_scripted_compare(tmp_path) -> None:
+    summary = cmp.compare("quadruped", "scripted", "none,uniform,oracle", ["flat"], 2,
+                          tmp_path, max_steps=120, progress=False)
+    rows = _rows(tmp_path / "episodes.csv")
+    assert len(rows) == 6 and {r["seed"] for r in rows} == {"10000", "10001"}
+    for key in ("belief", "return", "reward_tracking", "success", "time_s", "vibration",
+                "energy", "falls", "online_accuracy", "belief_age_s"):
+        assert key in rows[0]
+    by = {(r["belief"], r["seed"]): float(r["return"]) for r in rows}
+    assert by["none", "10000"] == by["uniform", "10000"]  # both drive the blind gait
+    s = {x["belief"]: x for x in summary}
+    assert s["oracle"]["share_closed"] == pytest.approx(1.0) and s["none"]["gap_to_blind"] == 0
+    assert s["oracle"]["online_accuracy"] == 1.0
+    for f in ("summary.csv", "summary.md", "timeline_flat.png", "trajectory_flat.png"):
+        assert (tmp_path / f).stat().st_size > 0
+
+
+def test_rover_classifier_compare_is_deterministic(tmp_path, monkeypatch) -> None:
+    import policies.scripted.rover as rover_sched
+
+    table = tmp_path / "table.json"
+    table.write_text(json.dumps({"speeds": {"concrete": 1.8, "sand": 0.8, "grass": 1.4},
+                                 "blind": 1.0}))
+    monkeypatch.setattr(rover_sched, "SPEED_TABLE", table)
+    collect("rover", SHORT, [1.0], 2, 10.0, tmp_path / "d.h5", seed=0, progress=False)
+    clf, _ = train_on_dataset("sarcevic2023", tmp_path / "d.h5", 0.5,
+                              {"hidden_sizes": (5,), "restarts": 1, "max_epochs": 20})
+    io.save(clf, tmp_path / "m.safetensors")
+    modes = f"none,classifier:{tmp_path / 'm.safetensors'},oracle"
+    a = cmp.compare("rover", "scripted", modes, [SHORT], 2, tmp_path / "a", progress=False,
+                    plots=False)
+    b = cmp.compare("rover", "scripted", modes, [SHORT], 2, tmp_path / "b", progress=False,
+                    plots=False)
+    assert [x["return_mean"] for x in a] == [x["return_mean"] for x in b]
+    s = {x["belief"]: x for x in a}
+    assert 0 < s["classifier"]["online_accuracy"] <= 1
+    assert np.isfinite(s["classifier"]["belief_age_s"])
+    assert s["oracle"]["return_mean"] != s["none"]["return_mean"]
+
+
+def test_statistics_by_hand() -> None:
+    x = np.array([1.0, 2.0, 3.0])  # t(0.975, 2) = 4.302653
+    assert cmp.ci95(x) == pytest.approx(4.302653 * 1.0 / np.sqrt(3), rel=1e-6)
+    rows = [{"belief": m, "seed": s, "layout": "l", "return": r, "success": 1, "time_s": 1,
+             "vibration": 0, "energy": 0, "falls": 0, "online_accuracy": np.nan,
+             "belief_age_s": np.nan}
+            for m, rs in (("none", (1, 3)), ("classifier", (2, 5)), ("oracle", (3, 7)))
+            for s, r in enumerate(rs)]
+    s = {x["belief"]: x for x in cmp.summarise(rows)}
+    assert s["oracle"]["gap_to_blind"] == 3 and s["classifier"]["gap_to_blind"] == 1.5
+    assert s["classifier"]["share_closed"] == pytest.approx(0.5)
+    assert s["oracle"]["gain_pct"] == pytest.approx(150.0)
+
+
+@pytest.mark.parametrize(("spec", "match"), [
+    ("none,orakel", "unknown belief mode 'orakel'"),
+    ("none,none", "distinct"),
+    ("classifier:/no/such/model.safetensors", "no model file"),
+])
+def test_bad_beliefs(spec: str, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        cmp.parse_beliefs(spec)
+
+
+def test_bad_arguments(tmp_path) -> None:
+    with pytest.raises(ValueError, match="unknown robot 'tank'"):
+        cmp.compare("tank", "scripted", "none", ["flat"], 1, tmp_path)
+    with pytest.raises(ValueError, match="controller must be 'scripted' or a path"):
+        cmp.compare("rover", "nope.zip", "none", ["flat"], 1, tmp_path)
+    with pytest.raises(ValueError, match="unknown layout preset 'moon'"):
+        cmp.compare("rover", "scripted", "none", ["moon"], 1, tmp_path)
