@@ -76,18 +76,22 @@ def test_wheel_contact_friction_equals_material_under_it():
                            "length_m": 1.5})
     env.reset(seed=0)
     wheels = {env.model.geom(f"wheel_{w}").id for w in ("FL", "FR", "RL", "RR")}
+    edges = env.arena.tilemap.x_edges
     seen = set()
     for _ in range(250):
         env.step(np.array([0.5, 0.0], np.float32))
         d = env.data
         for c in d.contact[: d.ncon]:
             if c.geom1 in wheels or c.geom2 in wheels:
-                mat = env.arena.material_at(c.pos[0], c.pos[1])
-                expected = env.arena.materials[env.arena.material_names.index(mat)].friction
+                tile = c.geom2 if c.geom1 in wheels else c.geom1
+                tile_material = env.model.geom(tile).name.split("_", 3)[3]
+                expected = env.arena.materials[env.arena.material_names.index(tile_material)]
                 # contact friction is (slide, slide, spin, roll, roll)
-                assert c.friction[0] == pytest.approx(expected[0], rel=1e-6)
-                assert c.friction[2] == pytest.approx(expected[1], rel=1e-6)
-                seen.add(mat)
+                assert c.friction[0] == pytest.approx(expected.friction[0], rel=1e-6)
+                assert c.friction[2] == pytest.approx(expected.friction[1], rel=1e-6)
+                if np.min(np.abs(edges - c.pos[0])) > 0.05:  # the tile is the one under it
+                    assert env.arena.material_at(c.pos[0], c.pos[1]) == tile_material
+                seen.add(tile_material)
     assert seen == {"concrete", "ice", "grass"}
 
 

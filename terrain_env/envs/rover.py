@@ -139,9 +139,9 @@ class RoverEnv(TerrainEnv):
 
     def _place_robot(self) -> None:
         d = self.data
-        x0 = 0.0
+        x0 = max(0.0, float(self.arena.bounds[0]) + 0.5)  # at 0 on courses with a lead-in
         # above the highest ground under the wheels, so it never starts inside a ramp
-        ground = self.arena.height_at(np.array([-0.2, 0.2]), np.array([0.0, 0.0]))
+        ground = self.arena.height_at(np.array([x0 - 0.2, x0 + 0.2]), np.array([0.0, 0.0]))
         d.qpos[0:3] = [x0, 0.0, 0.15 + float(np.max(ground))]
         yaw = float(self.np_random.uniform(-0.05, 0.05))
         d.qpos[3:7] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]

@@ -58,7 +58,8 @@ def measure_material(material: str, speed: float = 1.0, seconds: float = 6.0, se
         if i >= n_settle:
             accs.append(info["sensors"][:, acc_i])
             sink.append(wheel_penetration(env))
-            power.append(-info["reward_energy"] / env.task_config.energy_weight / env.dt)
+            cfg = env.task_config  # motor power only: the fixed on-board load removed
+            power.append(-info["reward_energy"] / cfg.energy_weight / env.dt - cfg.load_power_w)
             speeds.append(info["speed"])
         if term:
             break
@@ -83,7 +84,7 @@ def measure_all(materials: Sequence[str] = MATERIAL_NAMES, **kw) -> list[dict[st
 
 def markdown_table(rows: list[dict[str, float]]) -> str:
     head = ("| material | vibration RMS (m/s^2) | sinkage (mm) | slip (m/s) | speed (m/s) "
-            "| power (W) |")
+            "| motor power (W) |")
     lines = [head, "| --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         lines.append(f"| {r['material']} | {r['vibration_rms']:.3f} | {r['sinkage_mm']:.2f} | "

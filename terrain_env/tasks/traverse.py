@@ -9,6 +9,11 @@ Per control step (DESIGN section 4's prototype, which made the best speed differ
         - w_lane  * e_y^2 dt                     offset from the lane centre
         - 10 on a failure (lane lost, tipped over, left the arena, physics blew up)
 
+Weights differ from DESIGN's prototype (vibration 0.0015 -> 0.01, lane 5 -> 1, load 40 -> 50 W):
+with this simulator's terrain the prototype's weights made one speed (~1 m/s) near-best on
+every material except ice; these make the best speed differ (concrete 1.4, gravel 0.6 m/s),
+found by re-weighting one grid search of the unweighted terms (docs/tasks.md).
+
 The lane is ``y = A sin(2 pi x / wavelength)``; a Stanley-style steering law keeps the rover on
 it when ``lane_assist`` is on (the agent's yaw command is added as a correction).
 """
@@ -25,11 +30,11 @@ import numpy as np
 class TraverseConfig:
     """Weights and limits of the traverse task."""
 
-    vibration_weight: float = 0.0015
+    vibration_weight: float = 0.01
     energy_weight: float = 0.003
-    load_power_w: float = 40.0
+    load_power_w: float = 50.0
     slip_weight: float = 1.0
-    lane_weight: float = 5.0
+    lane_weight: float = 1.0
     failure_penalty: float = 10.0
     lane_amplitude_m: float = 0.15
     lane_wavelength_m: float = 4.0

@@ -9,9 +9,11 @@ signatures they produce). Contact parameters follow MuJoCo's conventions:
 * ``solimp`` = (dmin, dmax, width m): a low ``dmin`` and a wide ``width`` let a body sink.
 * ``priority = 1`` on every tile so the terrain's values win over the robot's geoms.
 
-Geometry: ``surface="box"`` for flat materials (one cheap box geom per tile), ``"hfield"`` for
-textured ones, sampled at ``hfield_cell_m`` from a height function described by ``pattern``,
-``roughness_rms_m`` and ``roughness_wavelength_m``.
+Geometry: ``surface="box"`` for smooth materials (ice: one cheap box geom per tile),
+``"hfield"`` for textured ones (all others: without a texture the IMU sees only sensor noise,
+so smooth boxes of different materials are indistinguishable, and unrealistic), sampled at
+``hfield_cell_m`` from a height function described by ``pattern``, ``roughness_rms_m`` and
+``roughness_wavelength_m``.
 """
 
 from __future__ import annotations
@@ -66,18 +68,22 @@ _STIFF_IMP = (0.95, 0.99, 0.001)
 _CATALOG = [
     TerrainMaterial(
         "concrete", (0.9, 0.005, 0.001), _STIFF_REF, _STIFF_IMP,
-        rgba=(0.62, 0.62, 0.60, 1), labels=(0, 0, 0, 0),
-        description="concrete / asphalt (flat box: a 0.5 mm hfield adds contact artefacts)",
+        surface="hfield", pattern="noise", roughness_rms_m=0.0005, roughness_wavelength_m=0.1,
+        hfield_cell_m=0.1, rgba=(0.62, 0.62, 0.60, 1), labels=(0, 0, 0, 0),
+        description="concrete / asphalt: 0.5 mm texture on 10 cm facets",
     ),
     TerrainMaterial(
         "paving_stone", (0.8, 0.005, 0.0015), _STIFF_REF, _STIFF_IMP,
-        surface="hfield", pattern="grooves", roughness_rms_m=0.005, roughness_wavelength_m=0.2,
+        surface="hfield", pattern="bricks", roughness_rms_m=0.003, roughness_wavelength_m=0.2,
         hfield_cell_m=0.025, rgba=(0.55, 0.45, 0.40, 1), labels=(1, 0, 0, 0),
-        description="paving stones, 5 mm joints every 0.2 m",
+        description="paving stones of 0.2 m laid +-3 mm uneven (5 mm joints alone are "
+                    "bridged by a 0.1 m wheel: 0.5 mm dip)",
     ),
     TerrainMaterial(
         "synthetic_track", (0.9, 0.005, 0.002), (0.015, 1.0), (0.8, 0.95, 0.004),
-        rgba=(0.70, 0.25, 0.20, 1), labels=(0, 0, 0, 0), description="synthetic running track",
+        surface="hfield", pattern="noise", roughness_rms_m=0.001, roughness_wavelength_m=0.1,
+        hfield_cell_m=0.1, rgba=(0.70, 0.25, 0.20, 1), labels=(0, 0, 0, 0),
+        description="synthetic running track",
     ),
     TerrainMaterial(
         "grass", (0.55, 0.005, 0.006), (0.03, 0.7), (0.3, 0.95, 0.02),
@@ -86,8 +92,9 @@ _CATALOG = [
     ),
     TerrainMaterial(
         "sand", (0.45, 0.01, 0.02), (0.03, 1.2), (0.1, 0.95, 0.04),
-        surface="box", rgba=(0.86, 0.76, 0.50, 1), labels=(NAN, 1, NAN, NAN),
-        description="loose sand: deep sinkage, high rolling resistance (ripples omitted)",
+        surface="hfield", pattern="ripples", roughness_rms_m=0.003, roughness_wavelength_m=0.12,
+        hfield_cell_m=0.04, rgba=(0.86, 0.76, 0.50, 1), labels=(NAN, 1, NAN, NAN),
+        description="loose sand: sinkage, high rolling resistance, 4 mm ripples",
     ),
     TerrainMaterial(
         "gravel", (0.6, 0.005, 0.004), (0.02, 1.0), _STIFF_IMP,
@@ -109,8 +116,9 @@ _CATALOG = [
     ),
     TerrainMaterial(
         "snow", (0.25, 0.005, 0.01), (0.03, 1.0), (0.2, 0.95, 0.03),
-        surface="box", rgba=(0.95, 0.96, 0.98, 1), labels=(NAN, 1, NAN, NAN),
-        description="packed snow: slippery, soft (3 mm texture omitted)",
+        surface="hfield", pattern="noise", roughness_rms_m=0.003, roughness_wavelength_m=0.1,
+        hfield_cell_m=0.05, rgba=(0.95, 0.96, 0.98, 1), labels=(NAN, 1, NAN, NAN),
+        description="packed snow: slippery, soft, 3 mm texture",
     ),
     TerrainMaterial(
         "ice", (0.05, 0.001, 0.0005), _STIFF_REF, _STIFF_IMP,
@@ -118,7 +126,8 @@ _CATALOG = [
     ),
     TerrainMaterial(
         "carpet", (0.8, 0.005, 0.004), (0.02, 1.0), (0.6, 0.95, 0.01),
-        surface="box", rgba=(0.45, 0.30, 0.55, 1), labels=(0, 0, 1, 0),
+        surface="hfield", pattern="noise", roughness_rms_m=0.001, roughness_wavelength_m=0.03,
+        hfield_cell_m=0.05, rgba=(0.45, 0.30, 0.55, 1), labels=(0, 0, 1, 0),
         description="carpet: soft, high rolling resistance",
     ),
     TerrainMaterial(

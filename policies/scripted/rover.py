@@ -1,0 +1,90 @@
+"""Scripted rover controller: a speed scheduler, believed terrain -> commanded speed.
+
+The table (``rover_speed_table.json``, written by ``examples/rover_speed_search.py``) holds the
+best constant speed per material from a grid search on single-material courses, and the best
+single ("blind") speed over the course mix. Steering is the env's lane assist, so the action's
+yaw part is 0. Belief modes: ``argmax`` (speed of the most likely terrain), ``expected``
+(probability-weighted speed), ``cautious`` (the slowest speed among terrains with probability
+>= ``threshold``: a costly confusion, ice taken for concrete, is avoided at the price of speed).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from terrain_env.robots.rover import MAX_SPEED
+
+SPEED_TABLE = Path(__file__).resolve().parent / "rover_speed_table.json"
+MODES = ("argmax", "expected", "cautious")
+
+
+def load_speed_table(table: dict | str | Path | None = None) -> dict:
+    if table is None:
+        table = SPEED_TABLE
+    if not isinstance(table, dict):
+        table = json.loads(Path(table).read_text())
+    if "speeds" not in table or "blind" not in table:
+        raise ValueError("speed table needs 'speeds' (material -> m/s) and 'blind' (m/s)")
+    return table
+
+
+class RoverSpeedScheduler:
+    """Chooses the commanded speed from the terrain belief in the observation.
+
+    ``classes`` names the belief's entries and ``belief_slice`` locates them in the
+    observation (``TerrainBelief`` exposes both as ``belief_classes`` and
+    ``observation_structure["belief"]``); ``blind=True`` always drives the blind speed.
+    Follows SB3's ``predict(obs, state, episode_start, deterministic) -> (action, state)``.
+    """
+
+    def __init__(self, classes: Sequence[str] = (), belief_slice: slice | None = None,
+                 table: dict | str | Path | None = None, mode: str = "argmax",
+                 blind: bool = False, threshold: float = 0.2):
+        if mode not in MODES:
+            raise ValueError(f"unknown mode {mode!r}; allowed: {list(MODES)}")
+        self.table = load_speed_table(table)
+        self.classes = tuple(classes)
+        self.belief_slice = belief_slice
+        self.mode, self.blind, self.threshold = mode, bool(blind or belief_slice is None), threshold
+        speeds = self.table["speeds"]
+        missing = [c for c in self.classes if c not in speeds]
+        if missing and not self.blind:
+            raise ValueError(f"speed table has no speed for {missing}; it has {sorted(speeds)}")
+        self.blind_speed = float(self.table["blind"])
+        self._v = np.array([speeds.get(c, self.blind_speed) for c in self.classes], float)
+
+    @classmethod
+    def from_env(cls, env, **kw) -> RoverSpeedScheduler:
+        """Read the belief layout from an env wrapped in ``TerrainBelief`` (blind if none)."""
+        classes = getattr(env, "belief_classes", None)
+        structure = getattr(env, "observation_structure", {})
+        if not classes or "belief" not in structure:
+            return cls(blind=True, **kw)
+        return cls(classes, structure["belief"], **kw)
+
+    def speed(self, belief: np.ndarray | None) -> float:
+        """Commanded speed (m/s) for a belief vector over ``classes``."""
+        if self.blind or belief is None:
+            return self.blind_speed
+        p = np.asarray(belief, float)
+        if self.mode == "argmax":
+            return float(self._v[int(np.argmax(p))])
+        if self.mode == "expected":
+            return float(p @ self._v / max(p.sum(), 1e-9))
+        plausible = p >= min(self.threshold, p.max())
+        return float(self._v[plausible].min())
+
+    def predict(self, obs: np.ndarray, state=None, episode_start=None,
+                deterministic: bool = True):
+        obs = np.asarray(obs)
+        batched = obs.ndim == 2
+        rows = obs if batched else obs[None]
+        acts = np.zeros((len(rows), 2), np.float32)
+        for i, o in enumerate(rows):
+            belief = None if self.blind else o[self.belief_slice]
+            acts[i, 0] = self.speed(belief) / MAX_SPEED
+        return (acts if batched else acts[0]), state

@@ -1,0 +1,37 @@
+"""`collect`: scripted drives recorded as a dataset with per-sample ground truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from classifiers.data import load_dataset
+from terrain_env.experiments.collect import collect
+
+
+def test_rover_collect_writes_labelled_runs(tmp_path):
+    out = collect("rover", {"kind": "stripes", "materials": ["concrete", "gravel"],
+                            "length_m": 3.0}, [1.0], 2, 6.0, tmp_path / "d.h5", seed=3,
+                  progress=False)
+    ds = load_dataset(out)
+    assert ds.classes == ("concrete", "gravel") and ds.sample_rate_hz == 400.0
+    assert len(ds.runs) == 2 and "acc_x" in ds.channels
+    for run in ds.runs:
+        n = len(run["sensors"])
+        assert run["terrain"].shape == (n,) and run["labels"].shape == (n, 4)
+        assert run["command"].shape == (n, 6)
+        assert set(np.unique(run["terrain"])) <= {0, 1}
+        # gravel is rough (label 1), concrete is not
+        rough = run["labels"][:, 0]
+        assert np.all(rough[run["terrain"] == 1] == 1) and np.all(rough[run["terrain"] == 0] == 0)
+    again = load_dataset(collect("rover", {"kind": "stripes", "materials": ["concrete", "gravel"],
+                                           "length_m": 3.0}, [1.0], 2, 6.0, tmp_path / "e.h5",
+                                 seed=3, progress=False))
+    assert np.array_equal(ds.runs[1]["sensors"], again.runs[1]["sensors"])  # deterministic
+
+
+def test_collect_bad_input(tmp_path):
+    with pytest.raises(ValueError, match="unknown robot 'boat'"):
+        collect("boat", "bai2019", [1.0], 1, 1.0, tmp_path / "x.h5")
+    with pytest.raises(ValueError, match="unknown motion"):
+        collect("rover", "bai2019", [1.0], 1, 1.0, tmp_path / "x.h5", motions=("moonwalk",))

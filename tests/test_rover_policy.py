@@ -1,0 +1,45 @@
+"""Rover speed scheduler: table lookup, belief modes, SB3-style predict, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from policies.scripted.rover import SPEED_TABLE, RoverSpeedScheduler, load_speed_table
+from terrain_env.robots.rover import MAX_SPEED
+
+TABLE = {"speeds": {"concrete": 1.4, "gravel": 0.6, "ice": 0.6}, "blind": 0.8}
+
+
+def test_shipped_table_covers_every_material():
+    from terrain_env.terrain.materials import MATERIAL_NAMES
+
+    table = load_speed_table(SPEED_TABLE)
+    assert set(table["speeds"]) == set(MATERIAL_NAMES)
+    assert len(set(table["speeds"].values())) > 2  # the best speed differs by terrain
+
+
+def test_modes_pick_speeds_from_the_belief():
+    classes = ("concrete", "gravel", "ice")
+    obs = np.zeros(5, np.float32)
+    obs[2:5] = [0.7, 0.1, 0.2]
+    sl = slice(2, 5)
+    argmax = RoverSpeedScheduler(classes, sl, TABLE, mode="argmax")
+    expected = RoverSpeedScheduler(classes, sl, TABLE, mode="expected")
+    cautious = RoverSpeedScheduler(classes, sl, TABLE, mode="cautious", threshold=0.15)
+    blind = RoverSpeedScheduler(classes, sl, TABLE, blind=True)
+    assert argmax.predict(obs)[0][0] == pytest.approx(1.4 / MAX_SPEED)
+    assert expected.speed(obs[sl]) == pytest.approx(0.7 * 1.4 + 0.3 * 0.6)
+    assert cautious.speed(obs[sl]) == pytest.approx(0.6)  # ice at 0.2 is plausible
+    assert blind.speed(obs[sl]) == pytest.approx(0.8)
+    batch, _ = argmax.predict(np.stack([obs, obs]))
+    assert batch.shape == (2, 2) and np.all(batch[:, 1] == 0)
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="unknown mode 'fast'"):
+        RoverSpeedScheduler(("concrete",), slice(0, 1), TABLE, mode="fast")
+    with pytest.raises(ValueError, match=r"no speed for \['lava'\]"):
+        RoverSpeedScheduler(("lava",), slice(0, 1), TABLE)
+    with pytest.raises(ValueError, match="speed table needs"):
+        RoverSpeedScheduler(table={"speeds": {}})
