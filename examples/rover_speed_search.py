@@ -5,7 +5,7 @@ each commanded speed for several seeds; the table stores the mean return per (ma
 the best speed per material, and the best single ("blind") speed for each layout preset (the
 speed maximising the summed return over the preset's materials, i.e. equal stripe lengths).
 
-    python examples/rover_speed_search.py [--seeds 2]   # -> policies/scripted/rover_speed_table.json
+    python examples/rover_speed_search.py --seeds 2   # -> policies/scripted/rover_speed_table.json
 """
 
 from __future__ import annotations
