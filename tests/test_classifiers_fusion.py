@@ -217,7 +217,8 @@ def test_single_label_baselines_learn(name):
     for k, cls in enumerate(["ice", "sand", "snow"]):
         X[y == cls, :, k] += 1.5
     ch = ["acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z"]
-    m = make(name, channels=ch, lr=3e-3, epochs=15, batch_size=16, random_state=0)
+    m = make(name, channels=ch, lr=3e-3, epochs=15, batch_size=16, random_state=0,
+             n_threads=1)
     acc = (m.fit(X, y).predict(X) == y).mean()
     assert acc > 0.9, (name, acc)
     assert m.predict_proba(X[:2]).sum(axis=1) == pytest.approx(np.ones(2))

@@ -48,21 +48,34 @@ def masked_bce(logits: torch.Tensor, target: torch.Tensor,
 
 
 @contextlib.contextmanager
+def torch_threads(n_threads: int | None) -> Iterator[None]:
+    """Run with ``n_threads`` intra-op threads (None: leave as is), then restore the count.
+
+    Tiny networks are many times slower with several threads on a loaded machine (measured: a
+    test-size fusion fit 0.5 s on 1 thread, 11-20 s on 2 threads at load 7 on 2 cores)."""
+    old = torch.get_num_threads()
+    if n_threads is not None:
+        if n_threads < 1:
+            raise ValueError(f"n_threads must be None or >= 1, got {n_threads}")
+        torch.set_num_threads(n_threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
+@contextlib.contextmanager
 def torch_seeded(seed: int, n_threads: int | None = None) -> Iterator[None]:
     """Seed torch, force deterministic kernels and optionally fix the thread count, then restore
     the caller's RNG, determinism flag and thread count (fit must not change global state)."""
     was_det = torch.are_deterministic_algorithms_enabled()
-    old_threads = torch.get_num_threads()
-    with torch.random.fork_rng(devices=[]):
+    with torch.random.fork_rng(devices=[]), torch_threads(n_threads):
         torch.manual_seed(seed)
         torch.use_deterministic_algorithms(True)
-        if n_threads is not None:
-            torch.set_num_threads(n_threads)
         try:
             yield
         finally:
             torch.use_deterministic_algorithms(was_det)
-            torch.set_num_threads(old_threads)
 
 
 def train_module(
@@ -136,7 +149,7 @@ class TorchWindowClassifier(WindowClassifier):
     """
 
     default_channels: ClassVar[tuple[str, ...] | None] = None  # None: every offered channel
-    test_params: ClassVar[dict] = {"epochs": 2, "random_state": 0}
+    test_params: ClassVar[dict] = {"epochs": 2, "random_state": 0, "n_threads": 1}
 
     def _torch_params(self) -> dict:
         return dict(epochs=self.epochs, batch_size=self.batch_size, lr=self.lr,
@@ -188,9 +201,11 @@ class TorchWindowClassifier(WindowClassifier):
         self.module_.eval()
         inputs = self._inputs(X)
         outs = []
-        for start in range(0, X.shape[0], 1024):
-            logits = self.module_(*[t[start : start + 1024] for t in inputs])
-            outs.append(torch.sigmoid(logits) if self.multilabel else torch.softmax(logits, 1))
+        with torch_threads(self.n_threads):
+            for start in range(0, X.shape[0], 1024):
+                logits = self.module_(*[t[start : start + 1024] for t in inputs])
+                outs.append(torch.sigmoid(logits) if self.multilabel
+                            else torch.softmax(logits, 1))
         return torch.cat(outs).double().numpy() if outs else np.zeros((0, len(self.classes_)))
 
     # -- state for classifiers.io ---------------------------------------------------------------
@@ -263,7 +278,8 @@ class CNN1DClassifier(TorchWindowClassifier):
     """Small 1-D CNN on standardised raw windows (conv-BN-ReLU x len(widths), GAP, linear)."""
 
     default_channels = IMU_CHANNELS
-    test_params: ClassVar[dict] = {"epochs": 2, "widths": (8, 8), "random_state": 0}
+    test_params: ClassVar[dict] = {"epochs": 2, "widths": (8, 8), "random_state": 0,
+                                   "n_threads": 1}
 
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = (),
                  input_channels: Sequence[str] | None = None,
@@ -295,7 +311,7 @@ class TransformerClassifier(TorchWindowClassifier):
     """Transformer encoder over time steps (each step = the vector of all sensors)."""
 
     test_params: ClassVar[dict] = {"epochs": 2, "d_model": 16, "n_heads": 2, "n_layers": 1,
-                                   "random_state": 0}
+                                   "random_state": 0, "n_threads": 1}
 
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = (),
                  input_channels: Sequence[str] | None = None, d_model: int = 64,
@@ -326,7 +342,8 @@ class TransformerClassifier(TorchWindowClassifier):
 class LSTMClassifier(TorchWindowClassifier):
     """LSTM over the time steps; the last layer's final hidden state feeds a linear output."""
 
-    test_params: ClassVar[dict] = {"epochs": 2, "hidden": 8, "n_layers": 1, "random_state": 0}
+    test_params: ClassVar[dict] = {"epochs": 2, "hidden": 8, "n_layers": 1, "random_state": 0,
+                                   "n_threads": 1}
 
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = (),
                  input_channels: Sequence[str] | None = None, hidden: int = 64,

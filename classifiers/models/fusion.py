@@ -75,7 +75,7 @@ class Fusion2025(TorchWindowClassifier):
     test_params: ClassVar[dict] = {
         "epochs": 2, "heatmap_backbone": "small", "tunnel_width": 2, "tunnel_features": 8,
         "command_hidden": 8, "head_hidden": 16, "label_hidden": 8, "lr": 1e-3,
-        "random_state": 0,
+        "random_state": 0, "n_threads": 1,
     }
 
     def __init__(
