@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from policies.scripted.quadruped import CONDITIONS, GAIT_TABLE, GaitSetting
+from policies.scripted.quadruped import CONDITIONS, GAIT_TABLE, GaitScheduler, GaitSetting
 from terrain_env.envs.quadruped import QuadrupedEnv
 
 SPEED_FACTORS = (0.6, 0.9, 1.2)
@@ -42,12 +42,30 @@ def run_episode(args: tuple[str, GaitSetting, int, int]) -> dict:
     return {"return": total, "fell": fell, "x": float(info["position"][0])}
 
 
+def run_course(args: tuple[dict, bool, int, int]) -> dict:
+    """One episode of the gait scheduler (oracle labels, or blind) on a course layout."""
+    table, blind, seed, steps = args
+    sched = GaitScheduler(table, blind=blind)
+    env = QuadrupedEnv(layout="fusion2025", texture_seed=seed)
+    _, info = env.reset(seed=seed)
+    total, fell = 0.0, False
+    for _ in range(steps):
+        _, r, term, _, info = env.step(sched.action(info["command"], info["terrain_labels"]))
+        total += r
+        if term:
+            fell = info["termination"] in ("tilted", "fell_low", "physics_error")
+            break
+    return {"return": total, "fell": fell, "x": float(info["position"][0])}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=2)
     p.add_argument("--seconds", type=float, default=8.0)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", type=Path, default=GAIT_TABLE)
+    p.add_argument("--course-seeds", type=int, default=6,
+                   help="episodes of 30 s on the fusion2025 course, oracle vs blind (0: skip)")
     a = p.parse_args()
     steps = int(round(a.seconds / 0.02))
     grid = [GaitSetting(*s) for s in itertools.product(SPEED_FACTORS, STEP_HEIGHTS, STEP_FREQS)]
@@ -77,6 +95,22 @@ def main() -> None:
     table["oracle_total"], table["blind_total"] = float(oracle), float(blind_total)
     print(f"blind setting {grid[blind]}: total {blind_total:.2f}; oracle total {oracle:.2f} "
           f"(+{oracle - blind_total:.2f})")
+    if a.course_seeds:
+        jobs = [(table, blind, seed, 1500) for blind in (False, True)
+                for seed in range(a.course_seeds)]
+        with ProcessPoolExecutor(a.workers) as pool:
+            res = list(pool.map(run_course, jobs))
+        course = {}
+        for k, name in enumerate(("oracle", "blind")):
+            part = res[k * a.course_seeds : (k + 1) * a.course_seeds]
+            course[name] = {"return": float(np.mean([r["return"] for r in part])),
+                            "return_std": float(np.std([r["return"] for r in part])),
+                            "fall_rate": float(np.mean([r["fell"] for r in part])),
+                            "distance_m": float(np.mean([r["x"] for r in part]))}
+            print(f"fusion2025 course, 30 s x {a.course_seeds} seeds, {name}: "
+                  f"return {course[name]['return']:.2f} +- {course[name]['return_std']:.2f}, "
+                  f"falls {course[name]['fall_rate']:.0%}, x {course[name]['distance_m']:.1f} m")
+        table["course_fusion2025"] = course
     a.out.write_text(json.dumps(table, indent=1) + "\n")
 
 

@@ -32,10 +32,10 @@ class VelocityConfig:
     tracking_sigma: float = 0.25  # m/s
     yaw_weight: float = 0.5
     yaw_sigma: float = 0.5  # rad/s
-    slip_weight: float = 2.0  # per metre of foot slip
+    slip_weight: float = 0.5  # per metre of foot slip
     energy_weight: float = 0.002  # per joule
     stability_weight: float = 0.05
-    fall_penalty: float = 10.0
+    fall_penalty: float = 20.0
     vx_range: tuple[float, float] = (0.3, 1.0)  # command, m/s, U(lo, hi)
     vy_range: tuple[float, float] = (0.0, 0.0)
     yaw_rate_range: tuple[float, float] = (0.0, 0.0)  # rad/s
