@@ -58,8 +58,13 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
           out: str | os.PathLike = "runs/policy", algo: str = "ppo", n_envs: int = 4,
           layout: str | dict | None = None, belief_kwargs: dict | None = None,
           normalize: bool = True, checkpoint_every: int = 50_000, subprocess: bool = False,
-          algo_kwargs: dict | None = None, tensorboard: bool = True, verbose: int = 0) -> Path:
-    """Train ``algo`` for ``steps`` env steps; returns the path of the saved model."""
+          algo_kwargs: dict | None = None, tensorboard: bool = True, verbose: int = 0,
+          torch_threads: int | None = 1) -> Path:
+    """Train ``algo`` for ``steps`` env steps; returns the path of the saved model.
+
+    ``torch_threads=1`` by default: for these small MLPs extra threads cost more than they give.
+    """
+    import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.vec_env import VecNormalize
@@ -70,6 +75,8 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
         raise ValueError(f"SAC is set up for the rover only, got robot {robot!r}")
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps!r}")
+    if torch_threads is not None:
+        torch.set_num_threads(int(torch_threads))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     venv = make_vec(robot, belief, n_envs, seed, layout, belief_kwargs, subprocess)

@@ -1,0 +1,91 @@
+"""policies.rl: SB3 PPO smoke runs with every belief mode; the saved model drives compare."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from classifiers import io
+from classifiers.evaluate import train_on_dataset
+from terrain_env.experiments.collect import collect
+
+SHORT = {"kind": "stripes", "materials": ["concrete", "sand", "grass"], "length_m": 2.0,
+         "shuffle": True}
+FAST = {"n_steps": 256, "batch_size": 128, "n_epochs": 2}
+
+
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    """Tiny networks: threads only add overhead (and fight the other xdist worker)."""
+    import torch
+
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="module")
+def model_path(tmp_path_factory) -> str:
+    d = tmp_path_factory.mktemp("rl")
+    collect("rover", SHORT, [1.0], 2, 10.0, d / "d.h5", seed=0, progress=False)
+    clf, _ = train_on_dataset("sarcevic2023", d / "d.h5", 0.5,
+                              {"hidden_sizes": (5,), "restarts": 1, "max_epochs": 20})
+    io.save(clf, d / "m.safetensors")
+    return str(d / "m.safetensors")
+
+
+@pytest.mark.parametrize("belief", ["none", "uniform", "oracle", "classifier"])
+def test_ppo_2000_steps_each_belief(belief: str, model_path: str, tmp_path) -> None:
+    from policies.rl import load_policy, train
+
+    src = model_path if belief == "classifier" else belief
+    path = train("rover", src, 2000, seed=0, out=tmp_path, n_envs=2, layout=SHORT,
+                 algo_kwargs=FAST, tensorboard=belief == "oracle", checkpoint_every=1024)
+    assert path.is_file() and (tmp_path / "vecnormalize.pkl").is_file()
+    assert any((tmp_path / "checkpoints").iterdir())
+    if belief == "oracle":
+        assert any((tmp_path / "tb").iterdir())
+    from terrain_env.envs.factory import make_rover
+
+    env = make_rover(layout=SHORT, belief=src)
+    policy = load_policy(path, env.observation_space)
+    obs, _ = env.reset(seed=0)
+    a = policy(obs)
+    assert a.shape == (2,) and np.all(np.abs(a) <= 1)
+
+
+def test_model_in_compare_and_shape_check(tmp_path) -> None:
+    from policies.rl import load_policy, train
+    from terrain_env.envs.factory import make_rover
+    from terrain_env.experiments.compare import compare
+
+    path = train("rover", "oracle", 512, seed=1, out=tmp_path / "p", n_envs=2, layout=SHORT,
+                 algo_kwargs=FAST, tensorboard=False)
+    s = compare("rover", str(path), "oracle", [SHORT], 1, tmp_path / "c", max_steps=50,
+                progress=False, plots=False)
+    assert s[0]["n"] == 1 and np.isfinite(s[0]["return_mean"])
+    with pytest.raises(ValueError, match="trained with another belief mode"):
+        load_policy(path, make_rover(layout=SHORT, belief="none").observation_space)
+
+
+def test_ppo_is_deterministic_for_a_seed(tmp_path) -> None:
+    from stable_baselines3 import PPO
+
+    from policies.rl import train
+
+    a = train("rover", "oracle", 256, seed=3, out=tmp_path / "a", n_envs=1, layout=SHORT,
+              algo_kwargs=FAST, tensorboard=False)
+    b = train("rover", "oracle", 256, seed=3, out=tmp_path / "b", n_envs=1, layout=SHORT,
+              algo_kwargs=FAST, tensorboard=False)
+    pa, pb = PPO.load(a).policy.state_dict(), PPO.load(b).policy.state_dict()
+    assert all(np.array_equal(pa[k].numpy(), pb[k].numpy()) for k in pa)
+
+
+def test_bad_rl_arguments(tmp_path) -> None:
+    from policies.rl import train
+
+    with pytest.raises(ValueError, match="unknown algo 'dqn'"):
+        train("rover", "none", 10, out=tmp_path, algo="dqn")
+    with pytest.raises(ValueError, match="unknown robot 'tank'"):
+        train("tank", "none", 10, out=tmp_path)
