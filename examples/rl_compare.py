@@ -1,0 +1,88 @@
+"""Blind vs belief-aware PPO on the rover at the same training budget (CleanRL-style, one file).
+
+Trains one agent per belief mode (same seed, same number of env steps, same hyper-parameters),
+then evaluates each with ``terrain-env compare`` on held-out seeds (10_000+) of shuffled
+layouts, with the belief it was trained with (and the oracle-trained agent also with the
+classifier's belief, the deployment case). Prints a Markdown table and writes it to
+``OUT/rl_compare.md``.
+
+    python examples/rl_compare.py --steps 200000 \
+        --classifier runs/belief/rover_sarcevic_w1.0.safetensors
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass
+class Args:
+    robot: str = "rover"
+    """which robot: rover or quadruped"""
+    steps: int = 100_000
+    """training budget in env steps, the same for every agent"""
+    seed: int = 0
+    """training seed (evaluation seeds start at eval_seed_offset)"""
+    algo: str = "ppo"
+    """ppo (either robot) or sac (rover)"""
+    n_envs: int = 4
+    """parallel envs per agent"""
+    classifier: str = ""
+    """saved classifier (terrain-env train) for a third agent; empty: blind vs oracle only"""
+    layout: str = "sarcevic2023"
+    """training and evaluation layout preset (stripes shuffled per episode)"""
+    eval_seeds: int = 20
+    """held-out evaluation episodes per agent"""
+    eval_seed_offset: int = 10_000
+    """first evaluation seed"""
+    out: str = "runs/rl_compare"
+    """output folder: one sub-folder per agent and per evaluation"""
+
+
+def parse_args() -> Args:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    for f in dataclasses.fields(Args):
+        p.add_argument(f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default)
+    return Args(**vars(p.parse_args()))
+
+
+def main(args: Args) -> None:
+    from policies.rl import train
+    from terrain_env.experiments.compare import compare, held_out_layout
+
+    out = Path(args.out)
+    layout = held_out_layout(args.layout)  # shuffled stripes in training too
+    agents = {"blind": "none", "oracle": "oracle"}
+    if args.classifier:
+        agents["classifier"] = args.classifier
+    models = {}
+    for name, belief in agents.items():
+        models[name] = train(args.robot, belief, args.steps, args.seed, out / name, args.algo,
+                             args.n_envs, layout, verbose=0)
+    evals = [(name, name, agents[name]) for name in agents]
+    if args.classifier:  # trained with the truth, deployed with the classifier
+        evals.append(("oracle-trained, classifier belief", "oracle", args.classifier))
+    rows = []
+    for label, agent, belief in evals:
+        mode = belief if belief in ("none", "oracle") else f"classifier:{belief}"
+        s = compare(args.robot, str(models[agent]), mode, [args.layout], args.eval_seeds,
+                    out / f"eval_{label.split(',')[0]}", args.eval_seed_offset, plots=False)
+        rows.append((label, s[0]))
+    blind = rows[0][1]["return_mean"]
+    lines = [f"PPO budget {args.steps} steps, seed {args.seed}, {args.eval_seeds} held-out "
+             f"episodes on shuffled {args.layout}", "",
+             "| agent | return (95 % CI) | gap to blind | success | falls |",
+             "| --- | --- | --- | --- | --- |"]
+    for label, s in rows:
+        lines.append(f"| {label} | {s['return_mean']:.3f} ± {s['return_ci95']:.3f} | "
+                     f"{s['return_mean'] - blind:+.3f} | {s['success']:.2f} | {s['falls']:.2f} |")
+    text = "\n".join(lines)
+    print(text)
+    (out / "rl_compare.md").write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main(parse_args())
