@@ -76,7 +76,7 @@ class TimeTunnels(nn.Module):
 
 class SmallHeatmapNet(nn.Module):
     """Light 2-D CNN for the native heatmap: 3 conv-BN-ReLU (16, 32, 64 ch, the last two
-    stride 2) + global average pooling; ~24k parameters instead of ResNet-18's 11.2M."""
+    stride 2) + global average pooling; ~23k parameters instead of ResNet-18's 11.2M."""
 
     def __init__(self, in_channels: int = 1, widths: Sequence[int] = (16, 32, 64)):
         super().__init__()
