@@ -153,3 +153,14 @@ def test_gait_command_is_smoothed() -> None:
         q = gen.step_target(GaitCommand(vx=1.0, step_height=0.12, step_freq=4.0), level, 0.02)
         jumps[tau] = float(np.abs(q - q_prev).max())
     assert jumps[0.25] < 0.5 * jumps[0.0]
+
+
+def test_scalar_gait_path_matches_vectorised_reference() -> None:
+    robot = QuadrupedModel.load()
+    gen = TrotGenerator(robot)
+    gen.yaw_rate_cmd = 0.3
+    cmd = GaitCommand(vx=0.7, vy=0.1, step_height=0.08, stance_width=0.02)
+    for phase in np.linspace(0.0, 1.0, 13):
+        gen.phase = float(phase)
+        ref = robot.kinematics.inverse(gen.foot_targets(cmd, phase, (0.05, -0.03))).ravel()
+        np.testing.assert_allclose(gen._targets_py(cmd, (0.05, -0.03)), ref, atol=1e-12)

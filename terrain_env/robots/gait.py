@@ -4,17 +4,19 @@ Diagonal pairs (FL+RR, FR+RL) alternate with duty factor 0.5. What made it walk 
 a cycloid fore-aft swing (a linear one lands the foot too fast and brakes the body), feet a few
 cm behind the hips, 3 Hz steps. Two IMU feedbacks fix what open loop cannot: heading (an
 open-loop trot drifts tens of degrees in 20 s on bricks) and trunk pitch/roll (on a 12 deg
-slope the open-loop trot slides back and falls): foot targets are placed in the gravity-aligned
-frame and leg lengths are trimmed by a PI loop that keeps the trunk level.
+slope the open-loop trot slides back and falls): an integral loop trims the leg lengths to keep
+the trunk level. Foot targets stay in the trunk frame: placing them in the gravity frame makes
+the trunk's pitch neutrally stable (it fell within 2 s).
 
-Joint targets are computed once per control step (IK of 4 feet) and linearly interpolated over
-the substeps: the position actuators see a smooth ramp at the cost of one IK call per step.
+``step_target`` gives one joint target per control step (IK of 4 feet in Python floats, cheaper
+than numpy on 4 elements); the env holds it over the substeps, which walks as well as
+interpolating (``step`` interpolates, for callers that want per-substep targets).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -97,7 +99,6 @@ class TrotGenerator:
         foot_x: float = -0.05,
         yaw_gain: float = 1.5,
         level_gains: tuple[float, float] = (0.0, 1.0),
-        vertical_gain: float = 0.0,
         duty: float = 0.5,
         smoothing_s: float = 0.25,
     ) -> None:
@@ -107,7 +108,6 @@ class TrotGenerator:
         self.level_kp, self.level_ki = level_gains
         self.duty = duty
         self.smoothing_s = smoothing_s
-        self.vertical_gain = vertical_gain
         g = robot.kinematics.geometry
         self._hip_xy = g.hip[:, :2] + np.stack((np.zeros(4), g.thigh[:, 1]), axis=1)
         self._nom_x = self._hip_xy[:, 0] + foot_x
@@ -128,9 +128,13 @@ class TrotGenerator:
         self._filtered: tuple[float, ...] | None = None
         self.yaw_rate_cmd = 0.0  # yaw rate actually commanded after heading feedback
 
-    def foot_targets(self, cmd: GaitCommand, phase: float, rp_trim: tuple[float, float],
-                     roll: float, pitch: float) -> np.ndarray:
-        """Foot targets ``[4, 3]`` in the trunk frame at oscillator ``phase`` in [0, 1)."""
+    def foot_targets(self, cmd: GaitCommand, phase: float,
+                     rp_trim: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """Foot targets ``[4, 3]`` in the trunk frame at oscillator ``phase`` in [0, 1).
+
+        The vectorised reference of what ``step_target`` computes leg by leg (for plots and
+        tests); ``rp_trim`` are the roll/pitch leg-length trims in rad.
+        """
         height = self.robot.standing_height if cmd.body_height is None else cmd.body_height
         w = self.yaw_rate_cmd
         nom_x = self._nom_x
@@ -150,9 +154,6 @@ class TrotGenerator:
         out = np.empty((4, 3))
         out[:, 0] = nom_x + u * ((cmd.vx - w * nom_y) * t_stance)
         out[:, 1] = nom_y + u * ((cmd.vy + w * nom_x) * t_stance)
-        if self.vertical_gain:
-            out[:, 0] += self.vertical_gain * height * math.sin(pitch)
-            out[:, 1] -= self.vertical_gain * height * math.sin(roll)
         out[:, 2] = (lift - (height - self._radius) - out[:, 0] * math.sin(rp_trim[1])
                      + out[:, 1] * math.sin(rp_trim[0]))
         return out
@@ -225,7 +226,3 @@ class TrotGenerator:
         alpha = np.arange(1, n_substeps + 1, dtype=float)[:, None] / n_substeps
         return q_start + alpha * (q_end - q_start)
 
-
-def command_fields() -> tuple[str, ...]:
-    """Names of all GaitCommand fields (for docs and validation)."""
-    return tuple(f.name for f in fields(GaitCommand))
