@@ -160,3 +160,14 @@ def test_trot_30_s_in_env(vx: float) -> None:
         _, _, term, _, info = env.step(_gait(vx))
         assert not term, info["termination"]
     assert info["position"][0] > 0.5 * vx * 30.0
+
+
+def test_course_end_is_finished_without_penalty() -> None:
+    short = {"kind": "stripes", "materials": ["concrete"], "length_m": 1.5, "lead_in_m": 0.5}
+    env = QuadrupedEnv(layout=short, texture_seed=0)
+    env.reset(seed=0)
+    for _ in range(400):
+        _, _, term, _, info = env.step(_gait(1.0))
+        if term:
+            break
+    assert info["termination"] == "finished" and info["reward_fall"] == 0.0

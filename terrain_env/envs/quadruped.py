@@ -34,6 +34,7 @@ STREAM_SENSORS = ("acc", "gyro", *(f"joint_pos_{s}" for s in JOINT_SUFFIXES),
                   *(f"foot_force_{leg}" for leg in LEGS))
 FOOT_VEL_CHANNELS = tuple(f"foot_vel_{leg}_{a}" for leg in LEGS for a in "xyz")
 CMD_CHANNELS = ("cmd_vx", "cmd_vy", "cmd_vz", "cmd_wx", "cmd_wy", "cmd_wz")
+FINISH_MARGIN_M = 0.3  # the course counts as done this close to the arena's far end
 JOINT_ACTION_SCALE = np.tile([0.3, 0.6, 0.6], 4)  # rad per unit action around the stance pose
 
 
@@ -58,7 +59,8 @@ class QuadrupedEnv(TerrainEnv):
     ``command`` (the task's target velocity; the stream's ``cmd_*`` columns hold the gait
     command the controller executes in gait mode, the target in joints mode), ``position``,
     ``velocity``, ``foot_slip`` (m over the step), ``termination``
-    (None, "tilted", "fell_low", "off_arena", "physics_error"), ``physics_error``.
+    (None, "finished" (reached the far end: no penalty), "tilted", "fell_low", "off_arena",
+    "physics_error"), ``physics_error``.
 
     **Arguments**: ``layout``, ``task``, ``action_mode``, ``frame_skip``, ``sensor_noise``,
     ``task_config`` (``VelocityConfig`` or dict), ``xml_file`` + ``robot_spec`` (a user MJCF:
@@ -226,6 +228,8 @@ class QuadrupedEnv(TerrainEnv):
         self._task.reset(self.np_random)
         self._time = 0.0
         self._last_action = np.zeros(self.action_space.shape)
+        ncmd = len(FOOT_VEL_CHANNELS)
+        self._extra[:, ncmd:] = 0.0 if self.action_mode == "gait" else self._task.command
         self._raw[:] = self.data.sensordata
         sensors = self._sensors(self._raw)
         return self._observation(sensors), self._info(sensors, 0.0, None)
@@ -257,7 +261,7 @@ class QuadrupedEnv(TerrainEnv):
             if ok else 0.0
         energy = float(np.sum(np.abs(raw[:, self._tq] * raw[:, self._jv])) * sub_dt)
         termination = self._termination(ok)
-        fell = termination is not None
+        fell = termination not in (None, "finished")  # a failure: fall, left the arena, NaN
         if ok:
             # gyro: trunk angular velocity in the trunk frame (noise-free, for the reward)
             reward, terms = self._task.reward(self._heading_velocity(), self._v_gyro, slip, energy,
@@ -297,6 +301,8 @@ class QuadrupedEnv(TerrainEnv):
             return "physics_error"
         x, y, z = self._v_trunk_pos.tolist()
         x0, x1, y0, y1 = self._bounds
+        if x >= x1 - FINISH_MARGIN_M and y0 <= y <= y1:
+            return "finished"
         if not (x0 <= x <= x1 and y0 <= y <= y1):
             return "off_arena"
         feet_z = float(self._v_site_xpos[self.robot.foot_site_ids, 2].min())
