@@ -188,3 +188,16 @@ def test_wheels_mode_and_render_rgb_array():
     img = env.render()
     assert img.shape == (64, 96, 3) and img.std() > 0
     env.close()
+
+
+def test_small_rover_variant_runs_and_differs():
+    env = RoverEnv(layout=SHORT, robot="small")
+    obs, info = env.reset(seed=0)
+    assert env.robot.max_speed == pytest.approx(0.6)
+    assert float(env.model.body_subtreemass[env.model.body("chassis").id]) == pytest.approx(0.6)
+    for _ in range(100):
+        obs, r, term, _, info = env.step(np.array([1.0, 0.0], np.float32))
+        assert env.observation_space.contains(obs)
+    assert 0.3 < info["speed"] < 0.7
+    with pytest.raises(ValueError, match="unknown rover 'tank'"):
+        RoverEnv(layout=SHORT, robot="tank")

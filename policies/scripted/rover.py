@@ -43,13 +43,14 @@ class RoverSpeedScheduler:
 
     def __init__(self, classes: Sequence[str] = (), belief_slice: slice | None = None,
                  table: dict | str | Path | None = None, mode: str = "argmax",
-                 blind: bool = False, threshold: float = 0.2):
+                 blind: bool = False, threshold: float = 0.2, max_speed: float = MAX_SPEED):
         if mode not in MODES:
             raise ValueError(f"unknown mode {mode!r}; allowed: {list(MODES)}")
         self.table = load_speed_table(table)
         self.classes = tuple(classes)
         self.belief_slice = belief_slice
         self.mode, self.blind, self.threshold = mode, bool(blind or belief_slice is None), threshold
+        self.max_speed = float(max_speed)  # the env's full drive speed: action = speed / this
         speeds = self.table["speeds"]
         missing = [c for c in self.classes if c not in speeds]
         if missing and not self.blind:
@@ -60,6 +61,9 @@ class RoverSpeedScheduler:
     @classmethod
     def from_env(cls, env, **kw) -> RoverSpeedScheduler:
         """Read the belief layout from an env wrapped in ``TerrainBelief`` (blind if none)."""
+        robot = getattr(env.unwrapped, "robot", None)
+        if robot is not None and hasattr(robot, "max_speed"):
+            kw.setdefault("max_speed", robot.max_speed)
         classes = getattr(env, "belief_classes", None)
         structure = getattr(env, "observation_structure", {})
         if not classes or "belief" not in structure:
@@ -86,5 +90,5 @@ class RoverSpeedScheduler:
         acts = np.zeros((len(rows), 2), np.float32)
         for i, o in enumerate(rows):
             belief = None if self.blind else o[self.belief_slice]
-            acts[i, 0] = self.speed(belief) / MAX_SPEED
+            acts[i, 0] = self.speed(belief) / self.max_speed
         return (acts if batched else acts[0]), state

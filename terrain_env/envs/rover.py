@@ -16,6 +16,7 @@ from terrain_env.sensors.stream import sensor_columns
 from terrain_env.tasks.traverse import (
     TraverseConfig,
     VibrationMeter,
+    lane_curvature,
     lane_errors,
     stanley_yaw_rate,
 )
@@ -63,7 +64,8 @@ class RoverEnv(TerrainEnv):
     ``termination`` (None, "finished", "lane_lost", "tipped", "off_arena", "physics_error"),
     ``physics_error``.
 
-    **Arguments**: ``layout`` (preset name or dict, see ``TerrainLayout``), ``task``,
+    **Arguments**: ``layout`` (preset name or dict, see ``TerrainLayout``), ``robot``
+    (``"jackal"``: 17 kg, 2 m/s; ``"small"``: 0.6 kg, 65 mm wheels, 0.6 m/s), ``task``,
     ``action_mode``, ``frame_skip`` (physics 400 Hz, control 400/frame_skip Hz),
     ``sensor_noise``, ``lane_assist``, ``task_config`` (``TraverseConfig`` or dict),
     ``texture_seed`` (None: new textures each reset; int: fixed), ``render_mode``.
@@ -71,13 +73,13 @@ class RoverEnv(TerrainEnv):
     Version history: v0 first release.
     """
 
-    robot_xml = rover.ASSET
     stream_sensors = rover.STREAM_SENSORS
     extra_channels = rover.COMMAND_CHANNELS
 
     def __init__(
         self,
         layout: dict | str | TerrainLayout = "sarcevic2023",
+        robot: str = "jackal",
         task: str = "traverse",
         action_mode: str = "velocity",
         frame_skip: int = 8,
@@ -95,6 +97,8 @@ class RoverEnv(TerrainEnv):
         if action_mode not in ACTION_MODES:
             raise ValueError(f"unknown action_mode {action_mode!r}; allowed: {list(ACTION_MODES)}")
         self.task = task
+        self.robot = rover.get_rover(robot)
+        self.robot_xml = self.robot.asset
         self.action_mode = action_mode
         self.lane_assist = bool(lane_assist) and action_mode == "velocity"
         if isinstance(task_config, dict):
@@ -129,8 +133,11 @@ class RoverEnv(TerrainEnv):
         self._wheel_body = [m.body(f"wheel_{w}").id for w in rover.WHEELS]
         self._chassis = m.body("chassis").id
         self._wheel_dof = np.array([m.joint(f"wheel_{w}").dofadr[0] for w in rover.WHEELS])
-        self._rim_weights = np.full(4, rover.WHEEL_RADIUS / 4)
+        self._rim_weights = np.full(4, self.robot.wheel_radius / 4)
         self._probe_bodies = np.array([*self._wheel_body, self._chassis])
+        # material roll values are lever arms for the 0.098 m reference wheel: the same rolling
+        # resistance coefficient (lever / radius) on any wheel
+        self._roll_scale = self.robot.wheel_radius / rover.WHEEL_RADIUS
         self._wheel_load = float(m.body_subtreemass[self._chassis]) * 9.81 / 4
         self._course_end = float(self.arena.bounds[1]) - self.task_config.finish_margin_m
         self._x_start = float(self.arena.bounds[0])
@@ -142,7 +149,7 @@ class RoverEnv(TerrainEnv):
         x0 = max(0.0, float(self.arena.bounds[0]) + 0.5)  # at 0 on courses with a lead-in
         # above the highest ground under the wheels, so it never starts inside a ramp
         ground = self.arena.height_at(np.array([x0 - 0.2, x0 + 0.2]), np.array([0.0, 0.0]))
-        d.qpos[0:3] = [x0, 0.0, 0.15 + float(np.max(ground))]
+        d.qpos[0:3] = [x0, 0.0, self.robot.start_height + float(np.max(ground))]
         yaw = float(self.np_random.uniform(-0.05, 0.05))
         d.qpos[3:7] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
         d.qpos[1] = float(self.np_random.uniform(-0.05, 0.05))
@@ -156,6 +163,7 @@ class RoverEnv(TerrainEnv):
         self.stream.reset(self.np_random)
         self._vib.reset(self.data.sensordata[self._acc_cols])
         self._v_cmd = 0.0
+        self._gyro_z, self._yaw_int = 0.0, 0.0
         self._last_sensors = np.zeros_like(self._last_sensors)
         self._raw[:] = self.data.sensordata
         self._apply_rolling_resistance()  # also fills the terrain ids for info
@@ -167,27 +175,36 @@ class RoverEnv(TerrainEnv):
 
     def step(self, action):
         a = self._check_action(action)
-        d, cfg, dt = self.data, self.task_config, self.dt
+        d, cfg, dt, rob = self.data, self.task_config, self.dt, self.robot
         x_before = float(d.qpos[0])
         if self.action_mode == "velocity":
-            target = float(a[0]) * rover.MAX_SPEED
-            self._v_cmd += min(max(target - self._v_cmd, -rover.DECEL_LIMIT * dt),
-                               rover.ACCEL_LIMIT * dt)
-            yaw_rate = float(a[1]) * rover.MAX_YAW_RATE
+            target = float(a[0]) * rob.max_speed
+            scale = rob.max_speed / rover.MAX_SPEED  # rate limits scale with the robot
+            self._v_cmd += min(max(target - self._v_cmd, -rover.DECEL_LIMIT * scale * dt),
+                               rover.ACCEL_LIMIT * scale * dt)
+            yaw_rate = float(a[1]) * rob.max_yaw_rate
             if self.lane_assist:  # lane errors of the current state, cached by the last step
-                yaw_rate += stanley_yaw_rate(*self._lane, self._v_cmd)
-            yaw_rate = min(max(yaw_rate, -rover.MAX_YAW_RATE), rover.MAX_YAW_RATE)
-            wheel_target = rover.wheel_speeds(self._v_cmd, yaw_rate)
+                yaw_rate += stanley_yaw_rate(*self._lane, self._v_cmd) + self._v_cmd * \
+                    lane_curvature(self.task_config, float(d.qpos[0]))
+            yaw_rate = min(max(yaw_rate, -rob.max_yaw_rate), rob.max_yaw_rate)
+            # yaw-rate loop on the (noisy) gyro: skid steering needs a wheel-speed split that
+            # depends on the ground's grip, so feed-forward alone barely turns on concrete
+            err = yaw_rate - self._gyro_z
+            self._yaw_int = min(max(self._yaw_int + rover.YAW_KI * err * dt, -rover.YAW_INT_MAX),
+                                rover.YAW_INT_MAX)
+            wheel_target = rob.wheel_speeds(self._v_cmd,
+                                            yaw_rate + rover.YAW_KP * err + self._yaw_int)
         else:
-            left, right = a * rover.MAX_SPEED / rover.WHEEL_RADIUS
+            left, right = a * rob.max_speed / rob.wheel_radius
             wheel_target = np.where(rover.LEFT > 0, left, right)
-            self._v_cmd = float(a.mean() * rover.MAX_SPEED)
-            yaw_rate = float((a[1] - a[0]) * rover.MAX_SPEED / rover.EFFECTIVE_TRACK)
+            self._v_cmd = float(a.mean() * rob.max_speed)
+            yaw_rate = float((a[1] - a[0]) * rob.max_speed / rob.effective_track)
         d.ctrl[:] = wheel_target
         self._apply_rolling_resistance()
         ok = self._simulate()
         raw = self._raw
         sensors = self.stream.process(raw, (self._v_cmd, yaw_rate))
+        self._gyro_z = float(sensors[-1, self._ch["gyro_x"] + 2])
         self._last_sensors = sensors
 
         sub_dt = self.model.opt.timestep
@@ -228,7 +245,7 @@ class RoverEnv(TerrainEnv):
         pts = d.xpos[self._probe_bodies]  # 4 wheels + chassis
         self._ids = ids = self.arena.tilemap.material_ids_fast(pts[:, 0].tolist(),
                                                                pts[:, 1].tolist())
-        lever = self.arena.rolling_table[ids[:4]]
+        lever = self.arena.rolling_table[ids[:4]] * self._roll_scale
         omega = d.qvel[self._wheel_dof]
         d.qfrc_applied[self._wheel_dof] = -lever * self._wheel_load * np.tanh(omega * 2.0)
 
@@ -267,7 +284,7 @@ class RoverEnv(TerrainEnv):
             c["torque_FL"]
         w, x, y, z = s[-1, q0:q0 + 4].tolist()
         obs = self._obs_buf
-        obs[0] = mean[w0:w0 + 4].sum() * (rover.WHEEL_RADIUS / 4)
+        obs[0] = mean[w0:w0 + 4].sum() * (self.robot.wheel_radius / 4)
         obs[1] = self._v_cmd
         obs[2:5] = mean[g0:g0 + 3]
         obs[5:8] = mean[a0:a0 + 3]

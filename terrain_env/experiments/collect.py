@@ -33,11 +33,11 @@ def _layout_for_collection(layout: str | dict) -> TerrainLayout:
     return lay
 
 
-def _make_env(robot: str, layout: TerrainLayout):
+def _make_env(robot: str, layout: TerrainLayout, variant: str | None = None):
     if robot == "rover":
         from terrain_env.envs.rover import RoverEnv
 
-        return RoverEnv(layout=layout)
+        return RoverEnv(layout=layout, robot=variant or "jackal")
     from terrain_env.envs.quadruped import QuadrupedEnv
 
     return QuadrupedEnv(layout=layout, action_mode="gait")
@@ -60,18 +60,19 @@ def _quadruped_action(motion: str, speed: float, t: float) -> tuple[np.ndarray, 
 
 
 def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, seed: int,
-               motion: str = "forward") -> dict:
-    """One scripted run; returns a dataset run dict (see ``classifiers.data``)."""
-    env = _make_env(robot, layout)
+               motion: str = "forward", variant: str | None = None) -> dict:
+    """One scripted run; returns a dataset run dict (see ``classifiers.data``).
+
+    ``variant``: the rover model (``"jackal"``, ``"small"``); ignored for the quadruped.
+    """
+    env = _make_env(robot, layout, variant)
     env.reset(seed=seed)
     classes = layout.materials
     sensors, terrain, labels, command = [], [], [], []
     n_settle = int(round(SETTLE_S / env.dt))
     for i in range(int(round(seconds / env.dt))):
         if robot == "rover":
-            from terrain_env.robots.rover import MAX_SPEED
-
-            action = np.array([speed / MAX_SPEED, 0.0], np.float32)
+            action = np.array([speed / env.robot.max_speed, 0.0], np.float32)
         else:
             action, cmd6 = _quadruped_action(motion, speed, i * env.dt)
         _, _, term, trunc, info = env.step(action)
@@ -101,6 +102,7 @@ def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, 
         "sensors": np.concatenate(sensors), "terrain": np.concatenate(terrain),
         "labels": np.concatenate(labels), "command": np.concatenate(command),
         "attrs": {"speed": speed, "seed": seed, "motion": motion, "robot": robot,
+                  "variant": variant or ("jackal" if robot == "rover" else "default"),
                   "termination": info["termination"]},
         "_channels": channels, "_rate": rate,
     }
@@ -108,8 +110,11 @@ def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, 
 
 def collect(robot: str, layout: str | dict, speeds: Sequence[float], runs: int, seconds: float,
             out: str | Path, seed: int = 0, motions: Sequence[str] = ("forward",),
-            progress: bool = True) -> Path:
-    """Record ``runs`` runs per (speed, motion) and write them to ``out`` (HDF5)."""
+            progress: bool = True, variant: str | None = None) -> Path:
+    """Record ``runs`` runs per (speed, motion) and write them to ``out`` (HDF5).
+
+    ``variant`` picks the rover model (``"jackal"`` default, ``"small"``: paper 001's size).
+    """
     if robot not in ROBOTS:
         raise ValueError(f"unknown robot {robot!r}; allowed: {list(ROBOTS)}")
     bad = [m for m in motions if m not in MOTIONS]
@@ -122,11 +127,12 @@ def collect(robot: str, layout: str | dict, speeds: Sequence[float], runs: int, 
     recs = []
     for k, (speed, motion, _) in enumerate(tqdm(jobs, desc=f"collect {robot}",
                                                 disable=not progress)):
-        rec = record_run(robot, lay, float(speed), seconds, seed + k, motion)
+        rec = record_run(robot, lay, float(speed), seconds, seed + k, motion, variant)
         rec["attrs"].update(run_id=k, layout=layout if isinstance(layout, str) else "custom")
         recs.append(rec)
     meta = {"sample_rate_hz": recs[0]["_rate"], "channels": list(recs[0]["_channels"]),
             "classes": list(lay.materials), "robot": robot, "layout": lay.to_spec(),
+            "variant": variant,
             "software_version": terrain_env.__version__, "seed": seed,
             "label_names": ["roughness", "slippage", "softness", "slope"]}
     for r in recs:

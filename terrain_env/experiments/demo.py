@@ -1,8 +1,13 @@
-"""The demo: drive the rover at a constant speed over a stripe course and show the signatures.
+"""The demo (``make demo``): signatures, then a classifier in the loop against blind and oracle.
 
-Prints, per material, vibration RMS (accelerometer minus its 0.1 s moving average), mean
-sinkage and mean wheel slip, and writes ``imu_trace.png`` (the IMU trace coloured by the true
-terrain) and ``signatures.csv`` under ``out_dir``.
+1. Drives the rover at a constant speed over the ``sarcevic2023`` course and prints, per
+   material, vibration RMS (accelerometer minus its 0.1 s moving average), mean sinkage and
+   mean wheel slip; writes ``imu_trace.png`` and ``signatures.csv``.
+2. Collects a small rover dataset (scripted drives, seeds 0..), trains ``sarcevic2023`` on it
+   (reused when ``runs/demo/sarcevic2023`` already exists), and runs ``compare`` for the
+   scripted speed scheduler with belief ``none`` (blind), the classifier and the ``oracle`` on
+   held-out layouts (shuffled stripes, seeds from 10 000), printing the table and writing the
+   plots under ``runs/demo/compare``.
 """
 
 from __future__ import annotations
@@ -15,7 +20,6 @@ import numpy as np
 
 from terrain_env.envs.rover import RoverEnv
 from terrain_env.experiments.signatures import high_pass_rms, wheel_penetration
-from terrain_env.robots import rover as rover_robot
 
 
 def drive(layout: str = "sarcevic2023", speed: float = 1.0, seed: int = 0) -> dict:
@@ -24,7 +28,7 @@ def drive(layout: str = "sarcevic2023", speed: float = 1.0, seed: int = 0) -> di
     env.reset(seed=seed)
     ch = env.sensor_channels
     acc_i = [ch.index(f"acc_{k}") for k in "xyz"]
-    a = np.array([speed / rover_robot.MAX_SPEED, 0.0])
+    a = np.array([speed / env.robot.max_speed, 0.0])
     acc, terrain, sink, slip, xs = [], [], [], [], []
     for _ in range(env.spec.max_episode_steps if env.spec else 5000):
         _, _, term, _, info = env.step(a)
@@ -102,8 +106,8 @@ def write_csv(rows: list[dict], path: Path) -> None:
     os.replace(tmp, path)
 
 
-def run_demo(out_dir: str | Path = "runs/demo", layout: str = "sarcevic2023",
-             speed: float = 1.0, seed: int = 0) -> list[dict]:
+def run_signatures(out_dir: str | Path = "runs/demo", layout: str = "sarcevic2023",
+                   speed: float = 1.0, seed: int = 0) -> list[dict]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     run = drive(layout, speed, seed)
@@ -117,3 +121,35 @@ def run_demo(out_dir: str | Path = "runs/demo", layout: str = "sarcevic2023",
     plot_trace(run, out / "imu_trace.png")
     print(f"wrote {out / 'signatures.csv'} and {out / 'imu_trace.png'}")
     return rows
+
+
+def run_demo(out_dir: str | Path = "runs/demo", layout: str = "sarcevic2023",
+             speed: float = 1.0, seed: int = 0, seeds: int = 6, retrain: bool = False) -> dict:
+    """The whole demo; returns the signature rows and the comparison summary."""
+    import time
+
+    from terrain_env.experiments.collect import collect
+    from terrain_env.experiments.compare import compare, markdown
+    from terrain_env.experiments.train_classifier import train
+
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    rows = run_signatures(out, layout, speed, seed)
+    model = out / "sarcevic2023"
+    if retrain or not model.exists():
+        data = out / "data.h5"
+        print(f"\ncollecting a rover dataset on '{layout}' -> {data}")
+        collect("rover", layout, [0.6, 1.0, 1.4], 2, 40.0, data, seed=seed)
+        print("training sarcevic2023 (acc + gyro + mag, 1.28 s windows at 400 Hz)")
+        rep = train("sarcevic2023", data, model, window_s=1.28, hop_s=0.1,
+                    params={"hidden_sizes": (10, 20), "restarts": 2}, seed=seed)
+        print(f"held-out-run accuracy {rep['accuracy']:.3f}; model saved to {model}")
+    else:
+        print(f"\nreusing the trained classifier {model} (pass --retrain to train anew)")
+    print(f"\ncomparing belief modes on held-out '{layout}' layouts ({seeds} seeds)")
+    summary = compare("rover", "scripted", f"none,classifier:{model},oracle", [layout], seeds,
+                      out / "compare")
+    print(markdown(summary))
+    print(f"wrote {out / 'compare'} (episodes.csv, summary.md, plots); "
+          f"demo took {time.perf_counter() - t0:.0f} s")
+    return {"signatures": rows, "summary": summary}

@@ -41,13 +41,14 @@ def high_pass_rms(acc: np.ndarray, window: int) -> float:
 
 
 def measure_material(material: str, speed: float = 1.0, seconds: float = 6.0, seed: int = 0,
-                     sensor_noise: bool = True, lane_assist: bool = True) -> dict[str, float]:
+                     sensor_noise: bool = True, lane_assist: bool = True,
+                     robot: str = "jackal") -> dict[str, float]:
     """Signature of one material at ``speed`` m/s (after a 1.5 s settle)."""
     length = speed * seconds + 4.0
     env = RoverEnv(layout={"kind": "stripes", "materials": [material], "length_m": length},
-                   sensor_noise=sensor_noise, lane_assist=lane_assist)
+                   sensor_noise=sensor_noise, lane_assist=lane_assist, robot=robot)
     env.reset(seed=seed)
-    a = np.array([speed / rover_robot.MAX_SPEED, 0.0])
+    a = np.array([speed / env.robot.max_speed, 0.0])
     ch = env.sensor_channels
     acc_i = [ch.index(f"acc_{k}") for k in "xyz"]
     n_settle = int(1.5 / env.dt)

@@ -63,6 +63,14 @@ def lane_errors(cfg: TraverseConfig, x: float, y: float, yaw: float) -> tuple[fl
     return float(y) - yc, math.atan2(math.sin(yaw - psi), math.cos(yaw - psi))
 
 
+def lane_curvature(cfg: TraverseConfig, x: float) -> float:
+    """Signed curvature (1/m) of the lane centre at x: the feed-forward of the steering law."""
+    k = 2 * math.pi / cfg.lane_wavelength_m
+    d1 = cfg.lane_amplitude_m * k * math.cos(k * x)
+    d2 = -cfg.lane_amplitude_m * k * k * math.sin(k * x)
+    return d2 / (1 + d1 * d1) ** 1.5
+
+
 def stanley_yaw_rate(e_y: float, e_psi: float, speed: float, gain: float = 2.0,
                      k_yaw: float = 3.0) -> float:
     """Yaw-rate command that steers back onto the lane (Stanley law, as a rate)."""
