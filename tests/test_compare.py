@@ -50,10 +50,9 @@ def test_rover_classifier_compare_is_deterministic(tmp_path, monkeypatch) -> Non
                               {"hidden_sizes": (5,), "restarts": 1, "max_epochs": 20})
     io.save(clf, tmp_path / "m.safetensors")
     modes = f"none,classifier:{tmp_path / 'm.safetensors'},oracle"
-    a = cmp.compare("rover", "scripted", modes, [SHORT], 2, tmp_path / "a", progress=False,
-                    plots=False)
-    b = cmp.compare("rover", "scripted", modes, [SHORT], 2, tmp_path / "b", progress=False,
-                    plots=False)
+    kw = {"progress": False, "plots": False, "max_steps": 150}
+    a = cmp.compare("rover", "scripted", modes, [SHORT], 2, tmp_path / "a", **kw)
+    b = cmp.compare("rover", "scripted", modes, [SHORT], 2, tmp_path / "b", **kw)
     assert [x["return_mean"] for x in a] == [x["return_mean"] for x in b]
     s = {x["belief"]: x for x in a}
     assert 0 < s["classifier"]["online_accuracy"] <= 1
