@@ -1,0 +1,33 @@
+"""``terrain-env reproduce NAME``: the three papers' experiments on simulator data.
+
+Each module (``bai2019``, ``sarcevic2023``, ``fusion2025``) has ``CONFIGS`` (full / quick /
+tiny) and ``run(out, seed, mode) -> Report``; :func:`reproduce` runs one, prints its tables and
+writes ``report.md`` plus CSVs under ``out`` (default ``runs/reproduce/NAME``). See
+docs/reproductions.md.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+PAPERS = ("bai2019", "sarcevic2023", "fusion2025")
+MODES = ("full", "quick", "tiny")
+
+
+def reproduce(name: str, mode: str = "full", seed: int = 0, out: str | Path | None = None,
+              verbose: bool = True):
+    """Run one reproduction; returns its :class:`~.common.Report` (also written to ``out``)."""
+    if name not in PAPERS:
+        raise ValueError(f"unknown paper {name!r}; allowed: {list(PAPERS)}")
+    if mode not in MODES:
+        raise ValueError(f"unknown mode {mode!r}; allowed: {list(MODES)}")
+    out = Path(out) if out is not None else Path("runs/reproduce") / name
+    mod = importlib.import_module(f"terrain_env.experiments.reproduce.{name}")
+    log = print if verbose else (lambda *_a, **_k: None)
+    rep = mod.run(out, seed=seed, mode=mode, log=log)
+    rep.write(out)
+    if verbose:
+        print(rep.markdown())
+        print(f"-> {out}/report.md")
+    return rep

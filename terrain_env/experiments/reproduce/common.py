@@ -1,0 +1,224 @@
+"""Shared pieces of the paper reproductions: sessions, caching, tables, findings, output files.
+
+A *session* is one scripted run on a single material (a one-stripe layout wide and long enough
+for the whole run), recorded with :func:`terrain_env.experiments.collect.record_run`. Sessions
+are cached under ``OUT/data/`` as dataset files keyed by their configuration and a hash of the
+simulator's source, so a re-run with the same seed reuses them and any simulator change
+invalidates them.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import inspect
+import io
+import json
+import os
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+import terrain_env
+from classifiers.data import Dataset, load_dataset, write_dataset
+from terrain_env.terrain.layout import TerrainLayout
+
+_SIM_ROOT = Path(terrain_env.__file__).resolve().parent
+
+
+def simulator_hash() -> str:
+    """Hash of the simulator's sources and assets (not the experiment scripts)."""
+    h = hashlib.sha1()
+    for p in sorted(_SIM_ROOT.rglob("*")):
+        if p.suffix not in (".py", ".xml") or "experiments" in p.parts or not p.is_file():
+            continue
+        h.update(str(p.relative_to(_SIM_ROOT)).encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def single_material_layout(material: str, length_m: float, width_m: float = 4.0) -> TerrainLayout:
+    return TerrainLayout.from_spec({"kind": "stripes", "materials": [material],
+                                    "length_m": float(length_m), "width_m": float(width_m),
+                                    "lead_in_m": 1.0})
+
+
+def rover_variant_supported() -> bool:
+    """True when ``record_run`` accepts a rover variant (the small robot of paper 001)."""
+    from terrain_env.experiments.collect import record_run
+
+    return "robot_variant" in inspect.signature(record_run).parameters
+
+
+def full_drive_speed(variant: str | None) -> float:
+    """Full drive speed (m/s) of a rover variant (None = the default rover)."""
+    from terrain_env.robots import rover
+
+    if variant is not None and hasattr(rover, "get_rover"):
+        return float(rover.get_rover(variant).max_speed)
+    return float(rover.MAX_SPEED)
+
+
+def record_session(robot: str, material: str, speed: float, seconds: float, seed: int,
+                   motion: str = "forward", variant: str | None = None) -> dict:
+    """One run on a single material; the stripe is long and wide enough for ``seconds``."""
+    from terrain_env.experiments.collect import SETTLE_S, record_run
+
+    length = max(4.0, abs(speed) * (seconds + SETTLE_S) * 1.3 + 2.0)
+    width = 4.0 if motion == "forward" else max(8.0, 0.6 * length)
+    lay = single_material_layout(material, length, width)
+    kw = {"robot_variant": variant} if variant is not None else {}
+    rec = record_run(robot, lay, float(speed), seconds + SETTLE_S, seed, motion, **kw)
+    rec["terrain"] = np.zeros(len(rec["terrain"]), np.int32)  # index into [material]
+    return rec
+
+
+@dataclass
+class SessionSpec:
+    material: str
+    speed: float
+    motion: str
+    index: int  # session number within (material, speed, motion)
+    seed: int
+
+
+def collect_sessions(name: str, out: Path, robot: str, classes: Sequence[str],
+                     specs: Sequence[SessionSpec], seconds: float, variant: str | None = None,
+                     log: Callable[[str], None] = print) -> Dataset:
+    """Record (or load from the cache) the sessions; terrain indices refer to ``classes``."""
+    key = {"name": name, "robot": robot, "variant": variant, "seconds": seconds,
+           "classes": list(classes), "sim": simulator_hash(),
+           "specs": [vars(s) for s in specs]}
+    digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:12]
+    path = out / "data" / f"{name}-{digest}.h5"
+    if path.exists():
+        log(f"  sessions: cached {path}")
+        return load_dataset(path)
+    t0 = time.perf_counter()
+    runs = []
+    for k, s in enumerate(specs):
+        rec = record_session(robot, s.material, s.speed, seconds, s.seed, s.motion, variant)
+        rec["terrain"][:] = list(classes).index(s.material)
+        rec["attrs"].update(run_id=k, material=s.material, session=s.index, layout="single")
+        runs.append(rec)
+    channels, rate = runs[0]["_channels"], runs[0]["_rate"]
+    for r in runs:
+        del r["_channels"], r["_rate"]
+    meta = {"sample_rate_hz": rate, "channels": list(channels), "classes": list(classes),
+            "robot": robot, "variant": variant, "seed": specs[0].seed if specs else 0,
+            "label_names": ["roughness", "slippage", "softness", "slope"]}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_dataset(path, runs, meta)
+    log(f"  sessions: recorded {len(runs)} x {seconds:g} s in "
+        f"{time.perf_counter() - t0:.0f} s -> {path}")
+    return Dataset(runs, tuple(channels), float(rate), tuple(classes), meta)
+
+
+def subset(ds: Dataset, keep: Callable[[dict], bool]) -> Dataset:
+    return Dataset([r for r in ds.runs if keep(r["attrs"])], ds.channels, ds.rate, ds.classes,
+                   ds.meta)
+
+
+# -- results ------------------------------------------------------------------------------------
+@dataclass
+class Finding:
+    claim: str  # the paper's qualitative finding
+    paper: str  # the paper's evidence (numbers)
+    ours: str  # our numbers
+    reproduced: str  # "yes" | "no" | "partly"
+    note: str = ""
+
+
+@dataclass
+class Report:
+    """Tables (title -> header + rows), findings and notes of one reproduction."""
+
+    name: str
+    title: str
+    config: dict
+    tables: list[tuple[str, list[str], list[list]]] = field(default_factory=list)
+    findings: list[Finding] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def add_table(self, title: str, header: Sequence[str], rows: Sequence[Sequence]) -> None:
+        self.tables.append((title, list(header), [list(r) for r in rows]))
+
+    def findings_table(self) -> tuple[list[str], list[list]]:
+        return (["finding (paper)", "paper", "ours (simulation)", "reproduced", "why / note"],
+                [[f.claim, f.paper, f.ours, f.reproduced, f.note] for f in self.findings])
+
+    def markdown(self, timing: bool = True) -> str:
+        lines = [f"# {self.title}", ""]
+        cfg = {k: v for k, v in self.config.items() if timing or k != "wall_s"}
+        lines += ["Configuration: `" + json.dumps(cfg, sort_keys=True, default=str) + "`", ""]
+        for title, header, rows in self.tables:
+            lines += [f"## {title}", "", md_table(header, rows), ""]
+        h, r = self.findings_table()
+        lines += ["## Findings", "", md_table(h, r), ""]
+        if self.notes:
+            lines += ["## Notes", ""] + [f"- {n}" for n in self.notes] + [""]
+        return "\n".join(lines)
+
+    def write(self, out: Path) -> list[Path]:
+        """``report.md``, ``findings.csv`` and one CSV per table, each written atomically."""
+        out.mkdir(parents=True, exist_ok=True)
+        paths = [out / "report.md"]
+        write_atomic(paths[0], self.markdown())
+        for i, (title, header, rows) in enumerate(self.tables):
+            p = out / f"table{i + 1:02d}_{slug(title)}.csv"
+            write_atomic(p, csv_text(header, rows))
+            paths.append(p)
+        h, r = self.findings_table()
+        write_atomic(out / "findings.csv", csv_text(h, r))
+        return paths + [out / "findings.csv"]
+
+
+def fmt(v) -> str:
+    if isinstance(v, (float, np.floating)):
+        return "-" if not np.isfinite(v) else f"{v:.2f}"
+    return str(v)
+
+
+def md_table(header: Sequence[str], rows: Sequence[Sequence]) -> str:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(fmt(v) for v in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def csv_text(header: Sequence[str], rows: Sequence[Sequence]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows([[fmt(v) for v in r] for r in rows])
+    return buf.getvalue()
+
+
+def slug(s: str) -> str:
+    keep = "".join(c.lower() if c.isalnum() else "_" for c in s)
+    return "_".join(p for p in keep.split("_") if p)[:40]
+
+
+def write_atomic(path: Path, text: str) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def pct(x: float) -> float:
+    return 100.0 * float(x)
+
+
+def yes_no(ok: bool) -> str:
+    return "yes" if ok else "no"
