@@ -1,12 +1,13 @@
 """Grid search of trot settings per terrain condition -> policies/scripted/gait_table.json.
 
-For each of paper 002's conditions (layout presets flat, slippery, slope, uneven, soft) and
-each setting (speed factor x step height x step frequency), run the velocity task with a
-constant setting and average the episode return over seeds. The table keeps the best setting
+For each of paper 002's conditions (the materials of layout presets flat, slippery, slope,
+uneven, soft; see ``CONDITION_LAYOUTS``) and each setting (speed factor x step height x step
+frequency), run the velocity task with a constant setting and average the episode return over
+seeds. The table keeps the best setting
 per condition and the best single setting over all conditions (the blind controller), so it
 shows whether knowing the terrain pays.
 
-    python examples/quadruped_gait_search.py --seeds 2 --seconds 8 --workers 2
+    python examples/quadruped_gait_search.py --seeds 4 --seconds 10 --workers 2
 """
 
 from __future__ import annotations
@@ -22,12 +23,25 @@ import numpy as np
 from policies.scripted.quadruped import CONDITIONS, GAIT_TABLE, GaitScheduler, GaitSetting
 from terrain_env.envs.quadruped import QuadrupedEnv
 
+# Per condition: the materials of its layout preset, in stripes long enough that no setting
+# reaches the end within an episode (finishing early would cut a fast gait's return short);
+# shuffled per seed so both materials of a condition come first in some runs.
+CONDITION_LAYOUTS: dict[str, dict] = {
+    "flat": {"kind": "stripes", "materials": ["concrete", "synthetic_track"], "length_m": 6.0,
+             "shuffle": True},
+    "slippery": {"kind": "stripes", "materials": ["snow", "sand"], "length_m": 6.0,
+                 "shuffle": True},
+    "slope": {"kind": "stripes", "materials": ["slope", "slope"], "length_m": 6.0},
+    "uneven": {"kind": "stripes", "materials": ["uneven_bricks"], "length_m": 12.0},
+    "soft": {"kind": "stripes", "materials": ["grass", "carpet"], "length_m": 6.0,
+             "shuffle": True},
+}
 SPEED_FACTORS = (0.6, 0.9, 1.2)
 STEP_HEIGHTS = (0.04, 0.07, 0.10)
 STEP_FREQS = (2.5, 3.0, 3.5)
 
 
-def run_episode(args: tuple[str, GaitSetting, int, int]) -> dict:
+def run_episode(args: tuple[dict, GaitSetting, int, int]) -> dict:
     """One episode of a constant setting; return, fall and distance."""
     layout, setting, seed, steps = args
     env = QuadrupedEnv(layout=layout, texture_seed=seed)
@@ -69,7 +83,8 @@ def main() -> None:
     a = p.parse_args()
     steps = int(round(a.seconds / 0.02))
     grid = [GaitSetting(*s) for s in itertools.product(SPEED_FACTORS, STEP_HEIGHTS, STEP_FREQS)]
-    jobs = [(c, s, seed, steps) for c in CONDITIONS for s in grid for seed in range(a.seeds)]
+    jobs = [(CONDITION_LAYOUTS[c], s, seed, steps) for c in CONDITIONS for s in grid
+            for seed in range(a.seeds)]
     with ProcessPoolExecutor(a.workers) as pool:
         res = list(pool.map(run_episode, jobs, chunksize=4))
     ret = np.array([r["return"] for r in res]).reshape(len(CONDITIONS), len(grid), a.seeds)
