@@ -91,3 +91,20 @@ def test_bad_arguments(tmp_path) -> None:
         cmp.compare("rover", "nope.zip", "none", ["flat"], 1, tmp_path)
     with pytest.raises(ValueError, match="unknown layout preset 'moon'"):
         cmp.compare("rover", "scripted", "none", ["moon"], 1, tmp_path)
+
+
+def test_train_and_evaluate_cli(tmp_path, capsys) -> None:
+    from terrain_env.cli import main
+
+    collect("rover", SHORT, [1.0], 2, 10.0, tmp_path / "d.h5", seed=0, progress=False)
+    model = tmp_path / "m.safetensors"
+    main(["train", "--method", "sarcevic2023", "--dataset", str(tmp_path / "d.h5"),
+          "--window-s", "0.5", "--out", str(model),
+          "--params", '{"hidden_sizes": [5], "restarts": 1, "max_epochs": 20}'])
+    rep = json.loads(model.with_suffix(".json").read_text())
+    assert model.is_file() and 0 <= rep["accuracy"] <= 1 and rep["test_runs"]
+    main(["evaluate", "--model", str(model), "--dataset", str(tmp_path / "d.h5"),
+          "--out", str(tmp_path / "ev.json")])
+    ev = json.loads((tmp_path / "ev.json").read_text())
+    assert ev["window_s"] == 0.5 and len(ev["runs"]) == 2
+    assert "accuracy" in capsys.readouterr().out
