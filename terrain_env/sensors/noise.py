@@ -79,6 +79,8 @@ class SensorNoise:
         self._holds = {int(h): np.flatnonzero(self.hold == h) for h in set(self.hold.tolist())
                        if h > 1}
         self._has_walk = bool(np.any(self.walk > 0))
+        self._hold_rows: dict[int, np.ndarray] = {}
+        self._col_index = np.arange(len(specs))
         self.rng = np.random.default_rng(0)
         self.bias = np.zeros(len(specs))
         self.count = 0
@@ -112,6 +114,29 @@ class SensorNoise:
             pool += self.bias
         self._pool, self._pool_pos = pool, 0
 
+    def _hold(self, out: np.ndarray, n: int) -> np.ndarray:
+        """Sample-and-hold: held channels repeat their last fresh reading."""
+        if all(self.count % h == 0 and n % h == 0 for h in self._holds):
+            # aligned block (the usual case): one gather with precomputed source rows
+            rows = self._hold_rows.get(n)
+            if rows is None:
+                rows = np.tile(np.arange(n)[:, None], (1, out.shape[1]))
+                for h, cols in self._holds.items():
+                    rows[:, cols] = (np.arange(n) - np.arange(n) % h)[:, None]
+                self._hold_rows[n] = rows
+            out = out[rows, self._col_index]
+        else:
+            for h, cols in self._holds.items():
+                phase = (self.count + np.arange(n)) % h
+                src = np.maximum.accumulate(np.where(phase == 0, np.arange(n), -1))
+                held = out[np.maximum(src, 0)][:, cols]
+                stale = src < 0
+                if stale.any():
+                    held[stale] = self._last[cols]
+                out[:, cols] = held
+        self._last = out[-1]
+        return out
+
     def apply(self, block: np.ndarray) -> np.ndarray:
         """Noisy copy of ``block`` (float64 in, float64 out)."""
         n = block.shape[0]
@@ -125,17 +150,7 @@ class SensorNoise:
         if self._finite_limit:
             np.minimum(out, self.limit, out=out)
             np.maximum(out, -self.limit, out=out)
-        for h, cols in self._holds.items():  # sample-and-hold: repeat the last fresh reading
-            if self.count % h == 0 and n % h == 0:  # aligned block: fresh rows 0, h, 2h...
-                out[:, cols] = np.repeat(out[::h, cols], h, axis=0)
-            else:
-                phase = (self.count + np.arange(n)) % h
-                src = np.maximum.accumulate(np.where(phase == 0, np.arange(n), -1))
-                held = out[np.maximum(src, 0)][:, cols]
-                stale = src < 0
-                if stale.any():
-                    held[stale] = self._last[cols]
-                out[:, cols] = held
-            self._last[cols] = out[-1, cols]
+        if self._holds:
+            out = self._hold(out, n)
         self.count += n
         return out

@@ -9,10 +9,11 @@ Per control step (DESIGN section 4's prototype, which made the best speed differ
         - w_lane  * e_y^2 dt                     offset from the lane centre
         - 10 on a failure (lane lost, tipped over, left the arena, physics blew up)
 
-Weights differ from DESIGN's prototype (vibration 0.0015 -> 0.01, lane 5 -> 1, load 40 -> 50 W):
-with this simulator's terrain the prototype's weights made one speed (~1 m/s) near-best on
-every material except ice; these make the best speed differ (concrete 1.4, gravel 0.6 m/s),
-found by re-weighting one grid search of the unweighted terms (docs/tasks.md).
+Weights differ from DESIGN's prototype (vibration 0.0015 -> 0.03, lane 5 -> 1): this simulator's
+rover shakes about 4x less (RMS) than the prototype's, and with the prototype's weights one
+speed (~2 m/s) was near-best on every material but ice; these make the best speed differ
+(concrete 2.0, sand 0.8, gravel 0.4 m/s), found by re-weighting one grid search of the
+unweighted terms (docs/tasks.md).
 
 The lane is ``y = A sin(2 pi x / wavelength)``; a Stanley-style steering law keeps the rover on
 it when ``lane_assist`` is on (the agent's yaw command is added as a correction).
@@ -30,9 +31,9 @@ import numpy as np
 class TraverseConfig:
     """Weights and limits of the traverse task."""
 
-    vibration_weight: float = 0.01
+    vibration_weight: float = 0.03
     energy_weight: float = 0.003
-    load_power_w: float = 50.0
+    load_power_w: float = 40.0
     slip_weight: float = 1.0
     lane_weight: float = 1.0
     failure_penalty: float = 10.0
