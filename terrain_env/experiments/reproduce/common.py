@@ -51,7 +51,7 @@ def rover_variant_supported() -> bool:
     """True when ``record_run`` accepts a rover variant (the small robot of paper 001)."""
     from terrain_env.experiments.collect import record_run
 
-    return "robot_variant" in inspect.signature(record_run).parameters
+    return "variant" in inspect.signature(record_run).parameters
 
 
 def full_drive_speed(variant: str | None) -> float:
@@ -71,7 +71,7 @@ def record_session(robot: str, material: str, speed: float, seconds: float, seed
     length = max(4.0, abs(speed) * (seconds + SETTLE_S) * 1.3 + 2.0)
     width = 4.0 if motion == "forward" else max(8.0, 0.6 * length)
     lay = single_material_layout(material, length, width)
-    kw = {"robot_variant": variant} if variant is not None else {}
+    kw = {"variant": variant} if variant is not None else {}
     rec = record_run(robot, lay, float(speed), seconds + SETTLE_S, seed, motion, **kw)
     rec["terrain"] = np.zeros(len(rec["terrain"]), np.int32)  # index into [material]
     return rec
