@@ -80,6 +80,13 @@ def _train_policy(args: argparse.Namespace) -> None:
     print(f"model -> {path}")
 
 
+def _reproduce(args: argparse.Namespace) -> None:
+    from terrain_env.experiments.reproduce import reproduce
+
+    mode = "tiny" if args.tiny else ("quick" if args.quick else "full")
+    reproduce(args.paper, mode, args.seed, args.out)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="terrain-env", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -161,6 +168,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--subprocess", action="store_true", help="SubprocVecEnv workers")
     r.add_argument("--out", required=True)
     r.set_defaults(func=_train_policy)
+
+    rp = sub.add_parser("reproduce", help="a paper's experiments on simulator data -> tables")
+    rp.add_argument("paper", choices=["bai2019", "sarcevic2023", "fusion2025"])
+    rp.add_argument("--quick", action="store_true", help="fewer repeats and samples (< 3 min)")
+    rp.add_argument("--tiny", action="store_true", help="smoke-test size (tests)")
+    rp.add_argument("--seed", type=int, default=0)
+    rp.add_argument("--out", default=None, help="default runs/reproduce/PAPER")
+    rp.set_defaults(func=_reproduce)
     return p
 
 
