@@ -11,7 +11,7 @@ __version__ = "0.1.0"
 register(
     id="terrain_env/Rover-v0",
     entry_point="terrain_env.envs.factory:make_rover",
-    max_episode_steps=3000,
+    max_episode_steps=6000,  # 120 s: even the slowest scheduled speed finishes a preset course
 )
 
 register(

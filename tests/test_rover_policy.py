@@ -43,3 +43,13 @@ def test_bad_input():
         RoverSpeedScheduler(("lava",), slice(0, 1), TABLE)
     with pytest.raises(ValueError, match="speed table needs"):
         RoverSpeedScheduler(table={"speeds": {}})
+
+
+def test_blind_speed_is_the_best_single_speed_for_the_course_mix():
+    from policies.scripted.rover import blind_speed
+
+    table = {"speeds": {"a": 1.0, "b": 0.5}, "blind": 0.7, "speeds_grid": [0.5, 1.0],
+             "returns": {"a": [1.0, 3.0], "b": [2.0, -5.0]}}
+    assert blind_speed(table, ["a", "b"]) == 0.5  # 3.0 vs -2.0 summed
+    assert blind_speed(table, ["a"]) == 1.0
+    assert blind_speed(table) == 0.7

@@ -32,18 +32,30 @@ def load_speed_table(table: dict | str | Path | None = None) -> dict:
     return table
 
 
+def blind_speed(table: dict, materials: Sequence[str] | None = None) -> float:
+    """Best single speed: for ``materials`` (equal shares) from the grid, else the table's."""
+    grid, speeds = table.get("returns"), table.get("speeds_grid")
+    if materials is None or not grid or not speeds or any(m not in grid for m in materials):
+        return float(table["blind"])
+    total = np.sum([grid[m] for m in materials], axis=0)
+    return float(speeds[int(np.argmax(total))])
+
+
 class RoverSpeedScheduler:
     """Chooses the commanded speed from the terrain belief in the observation.
 
     ``classes`` names the belief's entries and ``belief_slice`` locates them in the
     observation (``TerrainBelief`` exposes both as ``belief_classes`` and
-    ``observation_structure["belief"]``); ``blind=True`` always drives the blind speed.
+    ``observation_structure["belief"]``); ``blind=True`` always drives the blind speed: the
+    best single speed for the course's ``materials`` (from the table's grid), a fair blind
+    baseline tuned on the same terrain mix.
     Follows SB3's ``predict(obs, state, episode_start, deterministic) -> (action, state)``.
     """
 
     def __init__(self, classes: Sequence[str] = (), belief_slice: slice | None = None,
                  table: dict | str | Path | None = None, mode: str = "argmax",
-                 blind: bool = False, threshold: float = 0.2, max_speed: float = MAX_SPEED):
+                 blind: bool = False, threshold: float = 0.2, max_speed: float = MAX_SPEED,
+                 materials: Sequence[str] | None = None):
         if mode not in MODES:
             raise ValueError(f"unknown mode {mode!r}; allowed: {list(MODES)}")
         self.table = load_speed_table(table)
@@ -55,12 +67,15 @@ class RoverSpeedScheduler:
         missing = [c for c in self.classes if c not in speeds]
         if missing and not self.blind:
             raise ValueError(f"speed table has no speed for {missing}; it has {sorted(speeds)}")
-        self.blind_speed = float(self.table["blind"])
+        self.blind_speed = blind_speed(self.table, materials)
         self._v = np.array([speeds.get(c, self.blind_speed) for c in self.classes], float)
 
     @classmethod
     def from_env(cls, env, **kw) -> RoverSpeedScheduler:
         """Read the belief layout from an env wrapped in ``TerrainBelief`` (blind if none)."""
+        layout = getattr(env.unwrapped, "layout", None)
+        if layout is not None:
+            kw.setdefault("materials", layout.materials)
         robot = getattr(env.unwrapped, "robot", None)
         if robot is not None and hasattr(robot, "max_speed"):
             kw.setdefault("max_speed", robot.max_speed)

@@ -100,7 +100,9 @@ class ScriptedController:
         if robot == "rover":
             from policies.scripted.rover import RoverSpeedScheduler
 
-            self.sched = RoverSpeedScheduler(blind=True, mode=rover_mode) if blind else \
+            self.sched = RoverSpeedScheduler(blind=True, mode=rover_mode,
+                                             materials=env.unwrapped.layout.materials) \
+                if blind else \
                 RoverSpeedScheduler.from_env(self.wrapper, mode=rover_mode)
         else:
             from policies.scripted.quadruped import GaitScheduler
