@@ -37,11 +37,11 @@ AXES = ("acc_x", "acc_y", "acc_z")
 
 CONFIGS = {
     "full": {"windows_per_class": 120, "sessions_per_class": 4, "test": 100, "repeats": 20,
-             "epochs": 100, "speed": 1.0},
+             "epochs": 100, "speed": 1.0, "momentum_repeats": 5},
     "quick": {"windows_per_class": 48, "sessions_per_class": 2, "test": 40, "repeats": 6,
-              "epochs": 60, "speed": 1.0},
+              "epochs": 60, "speed": 1.0, "momentum_repeats": 3},
     "tiny": {"windows_per_class": 10, "sessions_per_class": 1, "test": 10, "repeats": 2,
-             "epochs": 8, "speed": 1.0},
+             "epochs": 8, "speed": 1.0, "momentum_repeats": 1},
 }
 
 
@@ -73,7 +73,7 @@ def run(out: Path, seed: int = 0, mode: str = "full", log=print) -> Report:
         order = np.random.default_rng(seed * 7919 + r).permutation(len(y))
         te, tr = order[: cfg["test"]], order[cfg["test"]:]
         fits = {}
-        for alpha in (0.05, 0.0):
+        for alpha in (0.05, 0.0) if r < cfg["momentum_repeats"] else (0.05,):
             clf = classifiers.make("bai2019", sample_rate_hz=100.0, channels=AXES,
                                    epochs=cfg["epochs"], alpha=alpha, random_state=seed + r)
             fits[alpha] = clf.fit(X[tr], y[tr])
@@ -86,7 +86,8 @@ def run(out: Path, seed: int = 0, mode: str = "full", log=print) -> Report:
                           for c in CLASSES])
         overall.append(np.mean(pred == y[te]))
         curves_m.append(clf.loss_curve_)
-        curves_0.append(fits[0.0].loss_curve_)
+        if 0.0 in fits:
+            curves_0.append(fits[0.0].loss_curve_)
         log(f"  repeat {r + 1}/{cfg['repeats']}: accuracy {pct(overall[-1]):.1f} %")
     per_class = np.array(per_class, float)
     mean_pc = np.nanmean(per_class, axis=0)
@@ -115,12 +116,14 @@ def run(out: Path, seed: int = 0, mode: str = "full", log=print) -> Report:
                   [[f"{PAPER_NAMES[a]}/{PAPER_NAMES[b]}", int(n), pct(n / total_err),
                     yes_no({a, b} in PAPER_PAIRS)] for n, a, b in pairs[:4]])
 
+    curves_m = curves_m[: len(curves_0)]  # Fig. 8 compares the same splits
     cm, c0 = np.mean(curves_m, axis=0), np.mean(curves_0, axis=0)
     target = 1.05 * max(cm[-1], c0[-1])
     e_m = [_epochs_to(c, target) for c in curves_m]
     e_0 = [_epochs_to(c, target) for c in curves_0]
     marks = sorted({1, 2, 5, 10, 20, 50, cfg["epochs"]} & set(range(1, cfg["epochs"] + 1)))
-    rep.add_table("Fig. 8: RMS training error per epoch, mean over the repeats",
+    rep.add_table(f"Fig. 8: RMS training error per epoch, mean over the first "
+                  f"{len(curves_0)} repeats",
                   ["epoch", "with momentum (alpha 0.05)", "without momentum"],
                   [[e, float(cm[e - 1]), float(c0[e - 1])] for e in marks]
                   + [[f"epochs to {target:.4f}", float(np.mean(e_m)), float(np.mean(e_0))]])
