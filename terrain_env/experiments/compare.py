@@ -30,7 +30,7 @@ from terrain_env.terrain.layout import PRESETS, TerrainLayout
 from terrain_env.wrappers.belief import SOURCES, find_belief
 
 ROBOTS = ("rover", "quadruped")
-MAX_STEPS = {"rover": 3000, "quadruped": 1500}
+ENV_IDS = {"rover": "terrain_env/Rover-v0", "quadruped": "terrain_env/Quadruped-v0"}
 BLIND_MODES = ("none", "uniform")
 FAILURES = ("tipped", "lane_lost", "off_arena", "physics_error", "tilted", "fell_low")
 
@@ -148,7 +148,11 @@ def _make_env(robot: str, layout: dict, mode: BeliefMode, extra: dict,
     make = make_rover if robot == "rover" else make_quadruped
     kw = {**extra, **mode.kwargs} if mode.source in ("oracle", "uniform") else mode.kwargs
     env = make(layout=layout, belief=mode.source, belief_kwargs=kw)
-    return TimeLimit(env, max_steps or MAX_STEPS[robot])
+    import gymnasium as gym
+
+    import terrain_env  # noqa: F401  (registers the ids)
+
+    return TimeLimit(env, max_steps or gym.spec(ENV_IDS[robot]).max_episode_steps)
 
 
 def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, controller: str,
