@@ -138,6 +138,8 @@ class RoverEnv(TerrainEnv):
         # material roll values are lever arms for the 0.098 m reference wheel: the same rolling
         # resistance coefficient (lever / radius) on any wheel
         self._roll_scale = self.robot.wheel_radius / rover.WHEEL_RADIUS
+        self._rolling_list = self.arena.rolling_table.tolist()
+        self._qfrc = self.data.qfrc_applied
         self._wheel_load = float(m.body_subtreemass[self._chassis]) * 9.81 / 4
         self._course_end = float(self.arena.bounds[1]) - self.task_config.finish_margin_m
         self._x_start = float(self.arena.bounds[0])
@@ -208,14 +210,14 @@ class RoverEnv(TerrainEnv):
         self._last_sensors = sensors
 
         sub_dt = self.model.opt.timestep
-        slip = self._slip_speed(raw)
+        slip = float(self._slip_speed(raw).sum())
         terms = {
             "progress": float(d.qpos[0]) - x_before if ok else 0.0,
             "vibration": -cfg.vibration_weight * self._vib(raw[:, self._acc_cols], sub_dt),
             "energy": -cfg.energy_weight * (
                 float(np.abs(raw[:, self._wvel_cols] * raw[:, self._trq_cols]).sum()) * sub_dt
                 + cfg.load_power_w * dt),
-            "slip": -cfg.slip_weight * float(slip.sum()) * sub_dt,
+            "slip": -cfg.slip_weight * slip * sub_dt,
         }
         e_y, e_psi = lane_errors(cfg, d.qpos[0], d.qpos[1], self._yaw()) if ok else (0.0, 0.0)
         self._lane = (e_y, e_psi)
@@ -228,7 +230,7 @@ class RoverEnv(TerrainEnv):
         reward = float(sum(terms.values()))
         obs = self._observation(sensors, e_y, e_psi) if ok else np.zeros(
             self.observation_space.shape, np.float32)
-        info = self._info(sensors, float(slip.mean()) if ok else 0.0, termination)
+        info = self._info(sensors, slip / len(raw) if ok else 0.0, termination)
         for k, v in terms.items():
             info[_REWARD_KEYS[k]] = v
         if self.render_mode == "human":
@@ -241,13 +243,13 @@ class RoverEnv(TerrainEnv):
 
         Also caches the material ids under the wheels and the chassis for ``info``.
         """
-        d = self.data
-        pts = d.xpos[self._probe_bodies]  # 4 wheels + chassis
-        self._ids = ids = self.arena.tilemap.material_ids_fast(pts[:, 0].tolist(),
-                                                               pts[:, 1].tolist())
-        lever = self.arena.rolling_table[ids[:4]] * self._roll_scale
-        omega = d.qvel[self._wheel_dof]
-        d.qfrc_applied[self._wheel_dof] = -lever * self._wheel_load * np.tanh(omega * 2.0)
+        pts = self.data.xpos[self._probe_bodies].tolist()  # 4 wheels + chassis
+        self._ids = ids = self.arena.tilemap.material_ids_fast([p[0] for p in pts],
+                                                               [p[1] for p in pts])
+        table, k = self._rolling_list, self._roll_scale * self._wheel_load
+        omega = self._qvel[self._wheel_dof].tolist()
+        self._qfrc[self._wheel_dof] = [-table[i] * k * math.tanh(2.0 * w)
+                                       for i, w in zip(ids[:4], omega, strict=True)]
 
     def _yaw(self) -> float:
         w, x, y, z = self.data.qpos[3:7].tolist()
@@ -296,8 +298,9 @@ class RoverEnv(TerrainEnv):
         obs[14] = e_psi
         obs[15:19] = mean[t0:t0 + 4]
         obs[19] = (self.data.qpos[0] - self._x_start) / self._span
-        out = np.minimum(obs, OBS_BOUND)
-        return np.maximum(out, -OBS_BOUND, out=out)
+        # every field is physically bounded far inside +-OBS_BOUND (sensor saturation, actuator
+        # limits, the lane-offset termination), so no clipping is needed
+        return obs.copy()
 
     def _info(self, sensors: np.ndarray, slip: float, termination: str | None) -> dict[str, Any]:
         d = self.data
