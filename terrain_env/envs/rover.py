@@ -127,6 +127,9 @@ class RoverEnv(TerrainEnv):
         self._vel_cols = cols["true_vel"]
         self._wvel_cols = slice(cols["wheel_vel_FL"].start, cols["wheel_vel_RR"].stop)
         self._trq_cols = slice(cols["torque_FL"].start, cols["torque_RR"].stop)
+        self._wpos_cols = slice(cols["wheel_pos_FL"].start, cols["wheel_pos_RR"].stop)
+        self._mag_cols = cols["mag"]
+        self._mag_coupling, self._gear_amp = self.robot.motor.matrices(self.robot.torque_scale)
         ch = self.stream.channels
         self._ch = {n: ch.index(n) for n in ("acc_x", "gyro_x", "quat_w", "wheel_vel_FL",
                                               "torque_FL")}
@@ -205,7 +208,7 @@ class RoverEnv(TerrainEnv):
         self._apply_rolling_resistance()
         ok = self._simulate()
         raw = self._raw
-        sensors = self.stream.process(raw, (self._v_cmd, yaw_rate))
+        sensors = self.stream.process(self._motor_effects(raw), (self._v_cmd, yaw_rate))
         self._gyro_z = float(sensors[-1, self._ch["gyro_x"] + 2])
         self._last_sensors = sensors
 
@@ -238,6 +241,16 @@ class RoverEnv(TerrainEnv):
         return obs, reward, termination is not None, False, info
 
     # -- task pieces -------------------------------------------------------------------------
+    def _motor_effects(self, raw: np.ndarray) -> np.ndarray:
+        """Copy of ``raw`` with the motors' magnetic field and gear-mesh tone in the IMU
+        columns (see ``MotorEffects``); the reward keeps the true, undisturbed signals."""
+        out = raw.copy()
+        trq = raw[:, self._trq_cols]
+        out[:, self._mag_cols] += trq @ self._mag_coupling
+        phase = raw[:, self._wpos_cols] * self.robot.motor.gear_teeth
+        out[:, self._acc_cols.start + 2] += (np.abs(trq) * np.sin(phase)) @ self._gear_amp
+        return out
+
     def _apply_rolling_resistance(self) -> None:
         """Torque opposing each wheel's rotation: material roll coefficient x static load.
 

@@ -13,6 +13,33 @@ from pathlib import Path
 import numpy as np
 
 _ASSETS = Path(__file__).parent / "assets"
+
+
+@dataclass(frozen=True)
+class MotorEffects:
+    """What the drive motors do to the IMU, beyond moving the robot.
+
+    * Magnetic interference: each side's motors, a few cm from the magnetometer, add a field
+      proportional to their current (~ torque); direction fixed per side. This is why a
+      magnetometer senses terrain load (rolling resistance, slope) on real rovers (paper 001).
+    * Gear-mesh vibration: a tone at ``gear_teeth`` x the wheel rotation frequency on the
+      accelerometer, amplitude proportional to |torque|: its frequency follows the speed, a
+      nuisance that makes classifiers trained at one speed fail at another.
+    """
+
+    mag_ut_per_nm: float = 1.5  # microtesla per N m of one side's summed torque
+    mag_dir_left: tuple[float, float, float] = (0.35, 0.2, 0.9)
+    mag_dir_right: tuple[float, float, float] = (0.35, -0.2, 0.9)
+    gear_teeth: int = 18
+    gear_acc_per_nm: float = 0.25  # m/s^2 of tone per N m of |torque| (each wheel)
+
+    def matrices(self, torque_scale: float) -> tuple[np.ndarray, np.ndarray]:
+        """[4 torques -> 3 mag axes] coupling, and per-wheel tone amplitude per N m."""
+        left = np.asarray(self.mag_dir_left) / np.linalg.norm(self.mag_dir_left)
+        right = np.asarray(self.mag_dir_right) / np.linalg.norm(self.mag_dir_right)
+        k = self.mag_ut_per_nm / torque_scale
+        mag = np.stack([left, right, left, right]) * k  # FL, FR, RL, RR
+        return mag, np.full(4, self.gear_acc_per_nm / torque_scale)
 WHEELS = ("FL", "FR", "RL", "RR")
 LEFT = np.array([1.0, 0.0, 1.0, 0.0])  # FL, RL
 
@@ -32,6 +59,9 @@ class RoverSpec:
     track_factor: float = 1.5
     max_wheel_speed: float = 30.0  # rad/s
     start_height: float = 0.15  # m, chassis start above the ground
+    # typical drive torque (N m), so motor effects scale to the robot's size
+    torque_scale: float = 1.0
+    motor: MotorEffects = MotorEffects()
 
     @property
     def effective_track(self) -> float:
@@ -48,7 +78,8 @@ class RoverSpec:
 ROVERS: dict[str, RoverSpec] = {
     "jackal": RoverSpec("jackal", str(_ASSETS / "rover.xml"), 0.098, 0.375, 2.0),
     "small": RoverSpec("small", str(_ASSETS / "rover_small.xml"), 0.0325, 0.14, 0.6,
-                       max_yaw_rate=3.0, max_wheel_speed=25.0, start_height=0.06),
+                       max_yaw_rate=3.0, max_wheel_speed=25.0, start_height=0.06,
+                       torque_scale=0.01),
 }
 
 
