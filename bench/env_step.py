@@ -4,7 +4,7 @@ For each case the env drives the same course; its ctrl/applied-force sequence is
 a fresh MjData with a plain ``mj_step`` loop, so both sides integrate the same trajectory.
 Ratio = env physics-steps/s / bare physics-steps/s, both measured in this one process.
 
-    python bench/env_step.py [--steps 1500] [--repeats 3]
+    python bench/env_step.py [--steps 1500] [--repeats 3] [--belief NAME=MODEL ...]
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def bench_env(make, action_fn, steps: int, repeats: int) -> dict:
             "ratio": best_bare / best_env}
 
 
-def cases():
+def cases(models: dict[str, str]):
     import gymnasium as gym
 
     import terrain_env  # noqa: F401
@@ -68,6 +68,15 @@ def cases():
             lambda: gym.make("terrain_env/Rover-v0", layout="sarcevic2023").unwrapped,
             lambda i: np.array([0.5, 0.0], np.float32)),
     }
+    for name, path in models.items():  # a classifier in the loop (issue 5's targets)
+        robot = "Quadruped" if name == "fusion2025" else "Rover"
+        layout = "fusion2025" if robot == "Quadruped" else "sarcevic2023"
+        act = (np.array([0.5, 0, 0, 0, 0, 0], np.float32) if robot == "Quadruped"
+               else np.array([0.5, 0.0], np.float32))
+        out[f"{robot.lower()} {layout} + {name} belief"] = (
+            lambda r=robot, lay=layout, p=path: gym.make(f"terrain_env/{r}-v0", layout=lay,
+                                                        belief=p),
+            lambda i, a=act: a)
     if "terrain_env/Quadruped-v0" in gym.registry:
         rng = np.random.default_rng(0)
         out["quadruped flat (gait mode)"] = (
@@ -83,12 +92,15 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=1500)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--belief", action="append", default=[], metavar="NAME=MODEL",
+                    help="also time the env with this saved classifier in the loop")
     args = ap.parse_args()
+    models = dict(b.split("=", 1) for b in args.belief)
     print(f"machine: {platform.processor() or platform.machine()}, python "
           f"{platform.python_version()}, mujoco {mujoco.__version__}")
     print("| case | env.step (us) | bare physics per control step (us) | ratio |")
     print("| --- | --- | --- | --- |")
-    for name, (make, act) in cases().items():
+    for name, (make, act) in cases(models).items():
         r = bench_env(make, act, args.steps, args.repeats)
         print(f"| {name} | {r['env_step_us']:.0f} | {r['bare_us']:.0f} | {r['ratio']:.2f} |")
 

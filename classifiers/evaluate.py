@@ -122,8 +122,16 @@ def train_on_dataset(name: str, dataset_path, window_s: float, params: dict | No
     params.setdefault("random_state", random_state)
     clf = classifiers.make(name, sample_rate_hz=rate, channels=names, **params)
     t0 = time.perf_counter()
-    clf.fit(w.X[tr], w.y[tr])
-    report = metrics(w.y[te], clf.predict_proba(w.X[te]), [str(c) for c in clf.classes_])
+    if clf.multilabel:  # (roughness, slippage, softness, slope) targets, NaN = masked
+        from classifiers.models.fusion import masked_label_accuracy
+
+        clf.fit(w.X[tr], w.labels[tr])
+        acc = masked_label_accuracy(w.labels[te], clf.predict_proba(w.X[te]))
+        report = {"accuracy": acc["mean"], "per_label": acc["per_label"],
+                  "metric": "mean label accuracy over unmasked labels"}
+    else:
+        clf.fit(w.X[tr], w.y[tr])
+        report = metrics(w.y[te], clf.predict_proba(w.X[te]), [str(c) for c in clf.classes_])
     report.update(method=name, fit_s=time.perf_counter() - t0, window_s=window_s, hop_s=hop_s,
                   latency_ms=1e3 * latency_per_window(clf, w.X[te]),
                   train_runs=sorted(map(str, set(w.groups[tr]))),

@@ -47,8 +47,9 @@ def _train(args: argparse.Namespace) -> None:
     params = json.loads(args.params) if args.params else {}
     rep = train(args.method, args.dataset, args.out, args.window_s, args.hop_s, params,
                 args.rate_hz, seed=args.seed, report=args.report)
-    print(f"{args.method}: held-out-run accuracy {rep['accuracy']:.4f}, macro F1 "
-          f"{rep['macro_f1']:.3f}, {rep['latency_ms']:.2f} ms/window -> {args.out}")
+    f1 = f", macro F1 {rep['macro_f1']:.3f}" if "macro_f1" in rep else " (mean over labels)"
+    print(f"{args.method}: held-out-run accuracy {rep['accuracy']:.4f}{f1}, "
+          f"{rep['latency_ms']:.2f} ms/window -> {args.out}")
 
 
 def _evaluate(args: argparse.Namespace) -> None:

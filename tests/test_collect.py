@@ -35,3 +35,14 @@ def test_collect_bad_input(tmp_path):
         collect("boat", "bai2019", [1.0], 1, 1.0, tmp_path / "x.h5")
     with pytest.raises(ValueError, match="unknown motion"):
         collect("rover", "bai2019", [1.0], 1, 1.0, tmp_path / "x.h5", motions=("moonwalk",))
+
+
+def test_train_on_dataset_handles_multilabel_methods(tmp_path):
+    from classifiers.evaluate import train_on_dataset
+
+    path = collect("rover", {"kind": "stripes", "materials": ["concrete", "gravel"],
+                             "length_m": 3.0}, [1.0], 4, 6.0, tmp_path / "d.h5", progress=False)
+    clf, rep = train_on_dataset("cnn1d-ml", path, 0.5, {"epochs": 2, "n_threads": 1},
+                                hop_s=0.25, rate_hz=100.0, test_size=0.5)
+    assert clf.multilabel and 0.0 <= rep["accuracy"] <= 1.0
+    assert set(rep["per_label"]) == {"roughness", "slippage", "softness", "slope"}
