@@ -1,6 +1,6 @@
 """Single-thread timings of the classifiers' hot paths (numbers quoted in docs/classifiers.md).
 
-    .venv/bin/python bench/classifiers.py
+    .venv/bin/python bench/classifier_latency.py
 
 * sarcevic2023 streaming time-domain features: seconds per sample per channel, amortised, fed in
   blocks of 1, 8 (a 400 Hz stream read by a 50 Hz controller) and 400 samples; also the whole
