@@ -38,6 +38,9 @@ class Args:
     """held-out evaluation episodes per agent"""
     eval_seed_offset: int = 10_000
     """first evaluation seed"""
+    log_std_init: float = -1.0
+    """PPO's initial log std: at 0 (SB3's default) random yaw corrections of +-2 rad/s throw
+    the rover off the lane before it learns anything"""
     out: str = "runs/rl_compare"
     """output folder: one sub-folder per agent and per evaluation"""
 
@@ -60,8 +63,10 @@ def main(args: Args) -> None:
         agents["classifier"] = args.classifier
     models = {}
     for name, belief in agents.items():
+        kw = ({"policy_kwargs": {"log_std_init": args.log_std_init}} if args.algo == "ppo"
+              else None)
         models[name] = train(args.robot, belief, args.steps, args.seed, out / name, args.algo,
-                             args.n_envs, layout, verbose=0)
+                             args.n_envs, layout, verbose=0, algo_kwargs=kw)
     evals = [(name, name, agents[name]) for name in agents]
     if args.classifier:  # trained with the truth, deployed with the classifier
         evals.append(("oracle-trained, classifier belief", "oracle", args.classifier))
