@@ -26,6 +26,12 @@ _BADQPOS, _BADQVEL, _BADQACC = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarn
                                 mujoco.mjtWarning.mjWARN_BADQACC)
 
 
+def check_choice(what: str, value, allowed) -> None:
+    """ValueError naming the bad value and the allowed ones (env constructor arguments)."""
+    if value not in allowed:
+        raise ValueError(f"unknown {what} {value!r}; allowed: {list(allowed)}")
+
+
 class TerrainEnv(gym.Env):
     """Robot + arena + task. See the robot envs for actions, observations and rewards."""
 

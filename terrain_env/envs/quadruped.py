@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from terrain_env.envs.base import TerrainEnv
+from terrain_env.envs.base import TerrainEnv, check_choice
 from terrain_env.robots.gait import GAIT_ACTION_FIELDS, TrotGenerator, command_from_action
 from terrain_env.robots.quadruped import (
     LEG_JOINTS,
@@ -89,10 +89,8 @@ class QuadrupedEnv(TerrainEnv):
         width: int = 480,
         height: int = 360,
     ):
-        if task not in TASKS:
-            raise ValueError(f"unknown task {task!r}; allowed: {list(TASKS)}")
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"unknown action_mode {action_mode!r}; allowed: {list(ACTION_MODES)}")
+        check_choice("task", task, TASKS)
+        check_choice("action_mode", action_mode, ACTION_MODES)
         self.task = task
         self.action_mode = action_mode
         self.task_config = VelocityConfig.from_any(task_config)

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from terrain_env.envs.base import TerrainEnv
+from terrain_env.envs.base import TerrainEnv, check_choice
 from terrain_env.robots import rover
 from terrain_env.sensors.noise import ChannelNoise
 from terrain_env.sensors.stream import sensor_columns
@@ -92,10 +92,8 @@ class RoverEnv(TerrainEnv):
         width: int = 480,
         height: int = 360,
     ):
-        if task not in TASKS:
-            raise ValueError(f"unknown task {task!r}; allowed: {list(TASKS)}")
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"unknown action_mode {action_mode!r}; allowed: {list(ACTION_MODES)}")
+        check_choice("task", task, TASKS)
+        check_choice("action_mode", action_mode, ACTION_MODES)
         self.task = task
         self.robot = rover.get_rover(robot)
         self.robot_xml = self.robot.asset
