@@ -10,7 +10,6 @@ that block into the noisy sensor stream of ``info["sensors"]``.
 from __future__ import annotations
 
 import zlib
-from typing import Any
 
 import gymnasium as gym
 import mujoco
@@ -179,6 +178,3 @@ class TerrainEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-
-    def _info_common(self) -> dict[str, Any]:
-        return {}
