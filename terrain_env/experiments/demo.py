@@ -4,7 +4,7 @@
    material, vibration RMS (accelerometer minus its 0.1 s moving average), mean sinkage and
    mean wheel slip; writes ``imu_trace.png`` and ``signatures.csv``.
 2. Collects a small rover dataset (scripted drives, seeds 0..), trains ``sarcevic2023`` on it
-   (reused when ``runs/demo/sarcevic2023`` already exists), and runs ``compare`` for the
+   (0.5 s windows; reused when ``runs/demo/sarcevic2023`` already exists), and runs ``compare`` for the
    scripted speed scheduler with belief ``none`` (blind), the classifier and the ``oracle`` on
    held-out layouts (shuffled stripes, seeds from 10 000), printing the table and writing the
    plots under ``runs/demo/compare``.
@@ -140,8 +140,10 @@ def run_demo(out_dir: str | Path = "runs/demo", layout: str = "sarcevic2023",
         data = out / "data.h5"
         print(f"\ncollecting a rover dataset on '{layout}' -> {data}")
         collect("rover", layout, [0.6, 1.0, 1.4], 2, 40.0, data, seed=seed)
-        print("training sarcevic2023 (acc + gyro + mag, 1.28 s windows at 400 Hz)")
-        rep = train("sarcevic2023", data, model, window_s=1.28, hop_s=0.1,
+        # 0.5 s windows: in the loop a shorter decision delay closes more of the blind-to-oracle
+        # gap than the paper's 1.28 s (docs/belief.md)
+        print("training sarcevic2023 (acc + gyro + mag, 0.5 s windows at 400 Hz)")
+        rep = train("sarcevic2023", data, model, window_s=0.5, hop_s=0.1,
                     params={"hidden_sizes": (10, 20), "restarts": 2}, seed=seed)
         print(f"held-out-run accuracy {rep['accuracy']:.3f}; model saved to {model}")
     else:
