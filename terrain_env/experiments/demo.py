@@ -6,8 +6,8 @@
 2. Collects a small rover dataset (scripted drives, seeds 0..), trains ``sarcevic2023`` on it
    (0.5 s windows; reused when ``runs/demo/sarcevic2023`` already exists), and runs
    ``compare`` for the scripted speed scheduler with belief ``none`` (blind), the classifier
-   and the ``oracle`` on held-out layouts (shuffled stripes, seeds from 10 000), printing the table and writing the
-   plots under ``runs/demo/compare``.
+   and the ``oracle`` on held-out layouts (shuffled stripes, seeds from 10 000), printing the
+   table and writing the plots under ``runs/demo/compare``.
 """
 
 from __future__ import annotations
