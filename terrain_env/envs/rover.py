@@ -126,7 +126,9 @@ class RoverEnv(TerrainEnv):
         self._wvel_cols = slice(cols["wheel_vel_FL"].start, cols["wheel_vel_RR"].stop)
         self._trq_cols = slice(cols["torque_FL"].start, cols["torque_RR"].stop)
         self._wpos_cols = slice(cols["wheel_pos_FL"].start, cols["wheel_pos_RR"].stop)
-        self._mag_cols = cols["mag"]
+        ch = self.stream.channels
+        self._mag_ch = slice(ch.index("mag_x"), ch.index("mag_z") + 1)
+        self._acc_z_ch = ch.index("acc_z")
         self._mag_coupling, self._gear_amp = self.robot.motor.matrices(self.robot.torque_scale)
         ch = self.stream.channels
         self._ch = {n: ch.index(n) for n in ("acc_x", "gyro_x", "quat_w", "wheel_vel_FL",
@@ -206,7 +208,7 @@ class RoverEnv(TerrainEnv):
         self._apply_rolling_resistance()
         ok = self._simulate()
         raw = self._raw
-        sensors = self.stream.process(self._motor_effects(raw), (self._v_cmd, yaw_rate))
+        sensors = self.stream.process(raw, (self._v_cmd, yaw_rate), self._motor_effects)
         self._gyro_z = float(sensors[-1, self._ch["gyro_x"] + 2])
         self._last_sensors = sensors
 
@@ -239,15 +241,14 @@ class RoverEnv(TerrainEnv):
         return obs, reward, termination is not None, False, info
 
     # -- task pieces -------------------------------------------------------------------------
-    def _motor_effects(self, raw: np.ndarray) -> np.ndarray:
-        """Copy of ``raw`` with the motors' magnetic field and gear-mesh tone in the IMU
-        columns (see ``MotorEffects``); the reward keeps the true, undisturbed signals."""
-        out = raw.copy()
+    def _motor_effects(self, block: np.ndarray) -> None:
+        """Add the motors' magnetic field and gear-mesh tone to the stream block's IMU columns
+        in place (see ``MotorEffects``); the reward keeps the true, undisturbed signals."""
+        raw = self._raw
         trq = raw[:, self._trq_cols]
-        out[:, self._mag_cols] += trq @ self._mag_coupling
+        block[:, self._mag_ch] += trq @ self._mag_coupling
         phase = raw[:, self._wpos_cols] * self.robot.motor.gear_teeth
-        out[:, self._acc_cols.start + 2] += (np.abs(trq) * np.sin(phase)) @ self._gear_amp
-        return out
+        block[:, self._acc_z_ch] += (np.abs(trq) * np.sin(phase)) @ self._gear_amp
 
     def _apply_rolling_resistance(self) -> None:
         """Torque opposing each wheel's rotation: material roll coefficient x static load.

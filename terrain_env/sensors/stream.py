@@ -64,13 +64,19 @@ class SensorStream:
         if self.noise is not None:
             self.noise.reset(rng)
 
-    def process(self, raw: np.ndarray, extra=None) -> np.ndarray:
-        """``extra``: [n, n_extra] values, or n_extra scalars held over the block."""
+    def process(self, raw: np.ndarray, extra=None, disturb=None) -> np.ndarray:
+        """``extra``: [n, n_extra] values, or n_extra scalars held over the block.
+
+        ``disturb(block)``: adds physical disturbances to the clean block in place (e.g. the
+        rover's motor effects) before the sensor noise, without copying ``raw``.
+        """
         n_mj = len(self.index)
         block = np.empty((raw.shape[0], n_mj + self.n_extra))
         np.take(raw, self.index, axis=1, out=block[:, :n_mj])
         if self.n_extra:
             block[:, n_mj:] = extra
+        if disturb is not None:
+            disturb(block)
         if self.noise is not None:
             block = self.noise.apply(block)
         return block.astype(np.float32)
