@@ -92,9 +92,7 @@ def get_rover(name: str) -> RoverSpec:
 
 # The default (Jackal-like) rover's numbers, for code that needs no variant.
 _J = ROVERS["jackal"]
-ASSET, WHEEL_RADIUS, TRACK, MAX_SPEED = _J.asset, _J.wheel_radius, _J.track, _J.max_speed
-EFFECTIVE_TRACK, MAX_YAW_RATE, MAX_WHEEL_SPEED = _J.effective_track, _J.max_yaw_rate, \
-    _J.max_wheel_speed
+WHEEL_RADIUS, MAX_SPEED = _J.wheel_radius, _J.max_speed  # reference wheel, full drive speed
 YAW_KP = 3.0  # yaw-rate loop (velocity mode): proportional gain on the gyro error
 YAW_KI = 6.0  # 1/s, integral gain
 YAW_INT_MAX = 4.0  # rad/s, anti-windup bound of the integral term
@@ -107,8 +105,3 @@ STREAM_SENSORS = (
     *(f"torque_{w}" for w in WHEELS),
 )
 COMMAND_CHANNELS = ("cmd_vx", "cmd_wz")
-
-
-def wheel_speeds(v: float, yaw_rate: float) -> np.ndarray:
-    """Wheel speeds of the default rover (see ``RoverSpec.wheel_speeds``)."""
-    return _J.wheel_speeds(v, yaw_rate)
