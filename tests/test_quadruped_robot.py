@@ -155,7 +155,7 @@ def test_gait_command_is_smoothed() -> None:
     assert jumps[0.25] < 0.5 * jumps[0.0]
 
 
-def test_scalar_gait_path_matches_vectorised_reference() -> None:
+def test_compiled_gait_path_matches_vectorised_reference() -> None:
     robot = QuadrupedModel.load()
     gen = TrotGenerator(robot)
     gen.yaw_rate_cmd = 0.3
@@ -163,4 +163,5 @@ def test_scalar_gait_path_matches_vectorised_reference() -> None:
     for phase in np.linspace(0.0, 1.0, 13):
         gen.phase = float(phase)
         ref = robot.kinematics.inverse(gen.foot_targets(cmd, phase, (0.05, -0.03))).ravel()
-        np.testing.assert_allclose(gen._targets_py(cmd, (0.05, -0.03)), ref, atol=1e-12)
+        ref = np.clip(ref, gen._lo, gen._hi)
+        np.testing.assert_allclose(gen._targets(cmd, (0.05, -0.03)), ref, atol=1e-12)

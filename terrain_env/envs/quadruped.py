@@ -281,9 +281,8 @@ class QuadrupedEnv(TerrainEnv):
     def _sensors(self, raw: np.ndarray) -> np.ndarray:
         """Noisy stream; foot velocities from the (noisy) encoder columns, as on a robot."""
         s = self.stream.process(raw, self._extra)
-        jp, fv = self._ch["joint_pos_FL_hip"], self._ch["foot_vel_FL_x"]
-        enc = s[:, jp : jp + 24].T.astype(np.float64)  # [24, n]: 12 positions, 12 velocities
-        s[:, fv : fv + 12] = self.robot.kinematics.foot_velocity_columns(enc[:12], enc[12:]).T
+        self.robot.kinematics.foot_velocity_block(s, self._ch["joint_pos_FL_hip"],
+                                                  self._ch["foot_vel_FL_x"])
         return s
 
     def _heading_velocity(self) -> np.ndarray:

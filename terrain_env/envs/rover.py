@@ -10,6 +10,13 @@ import numpy as np
 from gymnasium import spaces
 
 from terrain_env.envs.base import TerrainEnv, check_choice
+from terrain_env.envs.rover_kernels import (
+    material_ids,
+    motor_effects,
+    observation_stats,
+    power_and_slip,
+    rolling_resistance,
+)
 from terrain_env.robots import rover
 from terrain_env.sensors.noise import ChannelNoise
 from terrain_env.sensors.stream import sensor_columns
@@ -127,10 +134,9 @@ class RoverEnv(TerrainEnv):
         self._trq_cols = slice(cols["torque_FL"].start, cols["torque_RR"].stop)
         self._wpos_cols = slice(cols["wheel_pos_FL"].start, cols["wheel_pos_RR"].stop)
         ch = self.stream.channels
-        self._mag_ch = slice(ch.index("mag_x"), ch.index("mag_z") + 1)
+        self._mag_ch0 = ch.index("mag_x")
         self._acc_z_ch = ch.index("acc_z")
         self._mag_coupling, self._gear_amp = self.robot.motor.matrices(self.robot.torque_scale)
-        ch = self.stream.channels
         self._ch = {n: ch.index(n) for n in ("acc_x", "gyro_x", "quat_w", "wheel_vel_FL",
                                               "torque_FL")}
         self._wheel_body = [m.body(f"wheel_{w}").id for w in rover.WHEELS]
@@ -138,10 +144,14 @@ class RoverEnv(TerrainEnv):
         self._wheel_dof = np.array([m.joint(f"wheel_{w}").dofadr[0] for w in rover.WHEELS])
         self._rim_weights = np.full(4, self.robot.wheel_radius / 4)
         self._probe_bodies = np.array([*self._wheel_body, self._chassis])
+        self._ids_buf = np.zeros(5, np.int64)
+        tm = self.arena.tilemap
+        self._tiles = (tm.x_edges.astype(np.float64), tm.y_edges.astype(np.float64),
+                       tm.tile_material.ravel().astype(np.int64), int(tm.shape[1]))
         # material roll values are lever arms for the 0.098 m reference wheel: the same rolling
         # resistance coefficient (lever / radius) on any wheel
         self._roll_scale = self.robot.wheel_radius / rover.WHEEL_RADIUS
-        self._rolling_list = self.arena.rolling_table.tolist()
+        self._rolling = np.asarray(self.arena.rolling_table, np.float64)
         self._qfrc = self.data.qfrc_applied
         self._wheel_load = float(m.body_subtreemass[self._chassis]) * 9.81 / 4
         self._course_end = float(self.arena.bounds[1]) - self.task_config.finish_margin_m
@@ -213,13 +223,12 @@ class RoverEnv(TerrainEnv):
         self._last_sensors = sensors
 
         sub_dt = self.model.opt.timestep
-        slip = float(self._slip_speed(raw).sum())
+        power, slip = power_and_slip(raw, self._wvel_cols.start, self._trq_cols.start,
+                                     self._vel_cols.start, self._rim_weights)
         terms = {
             "progress": float(d.qpos[0]) - x_before if ok else 0.0,
             "vibration": -cfg.vibration_weight * self._vib(raw[:, self._acc_cols], sub_dt),
-            "energy": -cfg.energy_weight * (
-                float(np.abs(raw[:, self._wvel_cols] * raw[:, self._trq_cols]).sum()) * sub_dt
-                + cfg.load_power_w * dt),
+            "energy": -cfg.energy_weight * (power * sub_dt + cfg.load_power_w * dt),
             "slip": -cfg.slip_weight * slip * sub_dt,
         }
         e_y, e_psi = lane_errors(cfg, d.qpos[0], d.qpos[1], self._yaw()) if ok else (0.0, 0.0)
@@ -244,34 +253,24 @@ class RoverEnv(TerrainEnv):
     def _motor_effects(self, block: np.ndarray) -> None:
         """Add the motors' magnetic field and gear-mesh tone to the stream block's IMU columns
         in place (see ``MotorEffects``); the reward keeps the true, undisturbed signals."""
-        raw = self._raw
-        trq = raw[:, self._trq_cols]
-        block[:, self._mag_ch] += trq @ self._mag_coupling
-        phase = raw[:, self._wpos_cols] * self.robot.motor.gear_teeth
-        block[:, self._acc_z_ch] += (np.abs(trq) * np.sin(phase)) @ self._gear_amp
+        motor_effects(self._raw, self._trq_cols.start, self._wpos_cols.start,
+                      float(self.robot.motor.gear_teeth), self._mag_coupling, self._gear_amp,
+                      block, self._mag_ch0, self._acc_z_ch)
 
     def _apply_rolling_resistance(self) -> None:
         """Torque opposing each wheel's rotation: material roll coefficient x static load.
 
         Also caches the material ids under the wheels and the chassis for ``info``.
         """
-        pts = self.data.xpos[self._probe_bodies].tolist()  # 4 wheels + chassis
-        self._ids = ids = self.arena.tilemap.material_ids_fast([p[0] for p in pts],
-                                                               [p[1] for p in pts])
-        table, k = self._rolling_list, self._roll_scale * self._wheel_load
-        omega = self._qvel[self._wheel_dof].tolist()
-        self._qfrc[self._wheel_dof] = [-table[i] * k * math.tanh(2.0 * w)
-                                       for i, w in zip(ids[:4], omega, strict=True)]
+        ids = self._ids_buf
+        material_ids(self.data.xpos, self._probe_bodies, *self._tiles, ids)
+        rolling_resistance(ids, self._rolling, self._roll_scale * self._wheel_load, self._qvel,
+                           self._wheel_dof, self._qfrc)
+        self._ids = ids.tolist()
 
     def _yaw(self) -> float:
         w, x, y, z = self.data.qpos[3:7].tolist()
         return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
-    def _slip_speed(self, raw: np.ndarray) -> np.ndarray:
-        """|mean wheel rim speed - forward ground speed| per substep (m/s)."""
-        rim = raw[:, self._wvel_cols] @ self._rim_weights
-        rim -= raw[:, self._vel_cols.start]
-        return np.abs(rim, out=rim)
 
     def _termination(self, ok: bool, e_y: float) -> str | None:
         if not ok:
@@ -291,24 +290,12 @@ class RoverEnv(TerrainEnv):
         return None
 
     def _observation(self, s: np.ndarray, e_y: float, e_psi: float) -> np.ndarray:
-        c = self._ch
-        mean = np.add.reduce(s, axis=0, dtype=np.float64)
-        mean *= 1.0 / len(s)
-        a0, g0, q0, w0, t0 = c["acc_x"], c["gyro_x"], c["quat_w"], c["wheel_vel_FL"], \
-            c["torque_FL"]
-        w, x, y, z = s[-1, q0:q0 + 4].tolist()
-        obs = self._obs_buf
-        obs[0] = mean[w0:w0 + 4].sum() * (self.robot.wheel_radius / 4)
+        c, obs = self._ch, self._obs_buf
+        observation_stats(s, c["acc_x"], c["gyro_x"], c["quat_w"], c["wheel_vel_FL"],
+                          c["torque_FL"], self.robot.wheel_radius, obs)
         obs[1] = self._v_cmd
-        obs[2:5] = mean[g0:g0 + 3]
-        obs[5:8] = mean[a0:a0 + 3]
-        dev = s[:, a0:a0 + 3] - mean[a0:a0 + 3]
-        obs[8:11] = np.sqrt(np.einsum("ij,ij->j", dev, dev) / len(s))
-        obs[11] = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-        obs[12] = math.asin(min(max(2 * (w * y - z * x), -1.0), 1.0))
         obs[13] = e_y
         obs[14] = e_psi
-        obs[15:19] = mean[t0:t0 + 4]
         obs[19] = (self.data.qpos[0] - self._x_start) / self._span
         # every field is physically bounded far inside +-OBS_BOUND (sensor saturation, actuator
         # limits, the lane-offset termination), so no clipping is needed

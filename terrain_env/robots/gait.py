@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from terrain_env.robots.leg_kernels import trot_targets
 from terrain_env.robots.quadruped import QuadrupedModel
 
 LEG_PHASE = np.array([0.0, 0.5, 0.5, 0.0])  # FL, FR, RL, RR: trot
-LEG_PHASE_L = LEG_PHASE.tolist()
 
 
 @dataclass(frozen=True)
@@ -112,8 +112,6 @@ class TrotGenerator:
         self._hip_xy = g.hip[:, :2] + np.stack((np.zeros(4), g.thigh[:, 1]), axis=1)
         self._nom_x = self._hip_xy[:, 0] + foot_x
         self._side = np.sign(self._hip_xy[:, 1])
-        self._nom_xl, self._nom_yl = self._nom_x.tolist(), self._hip_xy[:, 1].tolist()
-        self._side_l = self._side.tolist()
         self._radius = float(np.mean(robot.model.geom_size[robot.foot_geom_ids, 0]))
         ctrl = robot.model.actuator_ctrlrange[robot.actuator_ids]
         self._lo, self._hi = ctrl[:, 0].copy(), ctrl[:, 1].copy()
@@ -192,31 +190,19 @@ class TrotGenerator:
         li[1] = min(0.35, max(-0.35, li[1] + self.level_ki * pitch * duration))
         trim = (self.level_kp * roll + li[0], self.level_kp * pitch + li[1])
         self.phase = (self.phase + cmd.step_freq * duration) % 1.0
-        return np.clip(self._targets_py(cmd, trim), self._lo, self._hi)
+        return self._targets(cmd, trim)
 
-    def _targets_py(self, cmd: GaitCommand, trim: tuple[float, float]) -> np.ndarray:
-        """``foot_targets`` + IK leg by leg in Python floats (the gait-mode hot path)."""
+    def _targets(self, cmd: GaitCommand, trim: tuple[float, float]) -> np.ndarray:
+        """``foot_targets`` + IK + joint limits, compiled leg by leg (the gait-mode hot path)."""
         height = self.robot.standing_height if cmd.body_height is None else cmd.body_height
-        w, duty = self.yaw_rate_cmd, self.duty
-        t_stance = duty / max(cmd.step_freq, 1e-3)
-        sin_r, sin_p = math.sin(trim[0]), math.sin(trim[1])
-        out = []
-        inverse_leg = self.robot.kinematics.inverse_leg
-        for leg in range(4):
-            nx = self._nom_xl[leg]
-            ny = self._nom_yl[leg] + self._side_l[leg] * cmd.stance_width
-            ph = (self.phase + LEG_PHASE_L[leg]) % 1.0
-            if ph < duty:
-                u, lift = 0.5 - ph / duty, 0.0
-            else:
-                s_sw = (ph - duty) / (1.0 - duty)
-                u = s_sw - math.sin(2.0 * math.pi * s_sw) / (2.0 * math.pi) - 0.5
-                lift = 0.5 * cmd.step_height * (1.0 - math.cos(2.0 * math.pi * s_sw))
-            px = nx + u * (cmd.vx - w * ny) * t_stance
-            py = ny + u * (cmd.vy + w * nx) * t_stance
-            pz = lift - (height - self._radius) - px * sin_p + py * sin_r
-            out.extend(inverse_leg(leg, px, py, pz))
-        return np.array(out)
+        c = (cmd.vx, cmd.vy, cmd.yaw_rate, cmd.step_freq, cmd.step_height, height,
+             cmd.stance_width)
+        out = np.empty(12)
+        trot_targets(self.phase, LEG_PHASE, self.duty, np.array(c), self.yaw_rate_cmd,
+                     math.sin(trim[0]), math.sin(trim[1]), self._nom_x, self._hip_xy[:, 1],
+                     self._side, self._radius, self.robot.kinematics.leg_consts, self._lo,
+                     self._hi, out)
+        return out
 
     def step(self, cmd: GaitCommand, quat: np.ndarray, n_substeps: int, dt: float) -> np.ndarray:
         """Targets ``[n_substeps, 12]`` for a block of physics steps, linearly interpolated."""

@@ -16,10 +16,11 @@ layout ``o_thigh = (0, d, 0)``, ``o_calf = (0, 0, -l1)``, ``o_foot = (0, 0, -l2)
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from terrain_env.robots.leg_kernels import foot_velocities
 
 
 @dataclass(frozen=True)
@@ -60,9 +61,9 @@ class LegKinematics:
         self.geometry = geometry
         self._d, self._l1, self._l2 = geometry.lengths
         # the usual layout: thigh offset purely lateral, knee and foot straight below
-        self._leg_consts = [(float(h[0]), float(h[1]), float(h[2]), float(d), float(a), float(b))
-                            for h, d, a, b in zip(geometry.hip, self._d, self._l1, self._l2,
-                                                  strict=True)]
+        #: per leg: hip x, y, z, abduction offset, thigh and calf lengths (compiled IK)
+        self.leg_consts = np.column_stack((geometry.hip, self._d, self._l1, self._l2)).astype(
+            np.float64)
         self._planar = bool(np.allclose(geometry.thigh[:, [0, 2]], 0)
                             and np.allclose(geometry.calf[:, :2], 0)
                             and np.allclose(geometry.foot[:, :2], 0))
@@ -124,36 +125,18 @@ class LegKinematics:
         out[..., 2] = vz_ab * c0 + qd0 * (d * c0 - z_ab * s0)
         return out
 
-    def foot_velocity_columns(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-        """``foot_velocity`` on transposed blocks: ``q``, ``qdot`` ``[12, n]`` (joint-major,
-        order leg x (hip, thigh, calf)) -> ``[12, n]`` (leg x (x, y, z)).
+    def foot_velocity_block(self, s: np.ndarray, jp: int, fv: int) -> None:
+        """Foot velocities of a stream block in place: encoder positions ``s[:, jp:jp+12]``
+        and velocities ``s[:, jp+12:jp+24]`` -> ``s[:, fv:fv+12]`` (leg x (x, y, z)).
 
-        Row slices of a contiguous block are contiguous, so this is about twice as fast as the
-        ``[..., 4, 3]`` form on a block of substeps (the env's hot path).
-        """
-        if not self._planar:
-            n = q.shape[1]
-            v = self.foot_velocity(q.T.reshape(n, 4, 3), qdot.T.reshape(n, 4, 3))
-            return v.reshape(n, 12).T
-        n = q.shape[1]
-        ang = np.empty((3, 4, n))  # hip, thigh, thigh + calf angles: one sin and one cos call
-        ang[0] = q[0::3]
-        ang[1] = q[1::3]
-        np.add(q[1::3], q[2::3], out=ang[2])
-        sin, cos = np.sin(ang), np.cos(ang)
-        qd0, qd1, qd2 = qdot[0::3], qdot[1::3], qdot[2::3]
-        l1, l2, d = self._l1[:, None], self._l2[:, None], self._d[:, None]
-        l2c12 = l2 * cos[2]
-        l2s12 = l2 * sin[2]
-        x_ab = -l1 * sin[1] - l2s12
-        z_ab = -l1 * cos[1] - l2c12
-        vz_ab = l2s12 * qd2 - x_ab * qd1
-        c0, s0 = cos[0], sin[0]
-        out = np.empty(q.shape)
-        out[0::3] = z_ab * qd1 - l2c12 * qd2
-        out[1::3] = -vz_ab * s0 - qd0 * (d * s0 + z_ab * c0)
-        out[2::3] = vz_ab * c0 + qd0 * (d * c0 - z_ab * s0)
-        return out
+        The env's hot path: a compiled loop for the usual planar legs, numpy otherwise."""
+        if self._planar:
+            foot_velocities(s, jp, fv, self._d, self._l1, self._l2)
+            return
+        n = s.shape[0]
+        enc = s[:, jp : jp + 24].astype(np.float64)
+        v = self.foot_velocity(enc[:, :12].reshape(n, 4, 3), enc[:, 12:].reshape(n, 4, 3))
+        s[:, fv : fv + 12] = v.reshape(n, 12)
 
     def inverse(self, p: np.ndarray) -> np.ndarray:
         """Joint angles ``[..., n_legs, 3]`` that put the feet at trunk-frame positions ``p``.
@@ -172,15 +155,3 @@ class LegKinematics:
         q1 = np.arctan2(-x, -zp) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
         return np.stack((q0, q1, q2), axis=-1)
 
-    def inverse_leg(self, leg: int, px: float, py: float, pz: float) -> tuple[float, float, float]:
-        """``inverse`` for one foot in plain Python floats: for 4 feet per control step this is
-        several times faster than numpy's per-call overhead on tiny arrays."""
-        hx, hy, hz, d, l1, l2 = self._leg_consts[leg]
-        x, y, z = px - hx, py - hy, pz - hz
-        zp = -math.sqrt(max(y * y + z * z - d * d, 1e-8))
-        q0 = math.atan2(z, y) - math.atan2(zp, d)
-        q0 = (q0 + math.pi) % (2.0 * math.pi) - math.pi
-        cos_knee = (x * x + zp * zp - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-        q2 = -math.acos(min(1.0, max(-1.0, cos_knee)))
-        q1 = math.atan2(-x, -zp) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2))
-        return q0, q1, q2

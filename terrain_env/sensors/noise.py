@@ -1,9 +1,9 @@
 """Sensor noise: white noise, bias random walk, quantisation, saturation, sample-and-hold.
 
 Figures are data-sheet values of the parts a small rover or quadruped carries (see
-``NOISE_PRESETS``); all of it is vectorised over a block of samples so the per-step cost is a
-handful of numpy calls. MuJoCo's own sensor ``noise`` attribute is metadata only, so noise is
-added here, seeded from the env's ``np_random``.
+``NOISE_PRESETS``); a block costs one compiled kernel (``kernels.apply_noise``). MuJoCo's own
+sensor ``noise`` attribute is metadata only, so noise is added here, seeded from the env's
+``np_random``.
 """
 
 from __future__ import annotations
@@ -12,6 +12,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
+from terrain_env.sensors.kernels import apply_noise
 
 
 @dataclass(frozen=True)
@@ -71,21 +73,17 @@ class SensorNoise:
         self.lsb = np.array([s.lsb for s in specs], f)
         self.limit = np.array([s.limit for s in specs], f)
         self.hold = np.array([s.hold for s in specs], np.int64)
-        # Quantisation as two full-width ops: round(x * inv) * step. Channels without
-        # quantisation get a 1e-9 step, far below float32 resolution of the output.
+        # Quantisation: round(x * inv) * step. Channels without quantisation get a 1e-9 step,
+        # far below the float32 resolution of the output.
         step = np.where(self.lsb > 0, self.lsb, 1e-9)
         self._inv_step, self._step = 1.0 / step, step
-        self._finite_limit = bool(np.isfinite(self.limit).any())
-        self._holds = {int(h): np.flatnonzero(self.hold == h) for h in set(self.hold.tolist())
-                       if h > 1}
-        self._has_walk = bool(np.any(self.walk > 0))
-        self._hold_rows: dict[int, np.ndarray] = {}
-        self._col_index = np.arange(len(specs))
+        self._white_cols = np.flatnonzero(self.white > 0)
+        self._walk_cols = np.flatnonzero(self.walk > 0)
         self.rng = np.random.default_rng(0)
         self.bias = np.zeros(len(specs))
         self.count = 0
         self._last = np.zeros(len(specs))
-        self._pool = np.zeros((0, len(specs)))
+        self._white_draws = self._walk_draws = np.zeros((0, 0), np.float32)
         self._pool_pos = 0
 
     def reset(self, rng: np.random.Generator) -> None:
@@ -94,63 +92,31 @@ class SensorNoise:
         self.bias = self.bias_std * rng.standard_normal(len(self.bias_std))
         self.count = 0
         self._last = np.zeros_like(self.bias)
-        self._pool = np.zeros((0, len(self.white)))
+        self._white_draws = self._walk_draws = np.zeros((0, 0), np.float32)
         self._pool_pos = 0
 
     def _refill(self, n: int) -> None:
-        """Draw white noise and the bias random walk ahead for ``max(n, 4096)`` samples.
-
-        The pool holds bias + walk + white noise per sample, so a block costs one add.
-        """
+        """Draw the standard normals of the white noise and the bias walk ahead, for
+        ``max(n, 4096)`` samples, of the channels that have them (float32 draws: drawing is
+        most of the stream's cost)."""
         size = max(n, 4096)
-        c = len(self.white)
-        pool = self.rng.standard_normal((size, c)) * self.white
-        if self._has_walk:
-            walk = np.cumsum(self.rng.standard_normal((size, c)) * self.walk, axis=0)
-            walk += self.bias
-            self.bias = walk[-1].copy()
-            pool += walk
-        else:
-            pool += self.bias
-        self._pool, self._pool_pos = pool, 0
+        self._white_draws = self.rng.standard_normal((size, len(self._white_cols)),
+                                                     dtype=np.float32)
+        self._walk_draws = self.rng.standard_normal((size, len(self._walk_cols)),
+                                                    dtype=np.float32)
+        self._pool_pos = 0
 
-    def _hold(self, out: np.ndarray, n: int) -> np.ndarray:
-        """Sample-and-hold: held channels repeat their last fresh reading."""
-        if all(self.count % h == 0 and n % h == 0 for h in self._holds):
-            # aligned block (the usual case): one gather with precomputed source rows
-            rows = self._hold_rows.get(n)
-            if rows is None:
-                rows = np.tile(np.arange(n)[:, None], (1, out.shape[1]))
-                for h, cols in self._holds.items():
-                    rows[:, cols] = (np.arange(n) - np.arange(n) % h)[:, None]
-                self._hold_rows[n] = rows
-            out = out[rows, self._col_index]
-        else:
-            for h, cols in self._holds.items():
-                phase = (self.count + np.arange(n)) % h
-                src = np.maximum.accumulate(np.where(phase == 0, np.arange(n), -1))
-                held = out[np.maximum(src, 0)][:, cols]
-                stale = src < 0
-                if stale.any():
-                    held[stale] = self._last[cols]
-                out[:, cols] = held
-        self._last = out[-1]
-        return out
-
-    def apply(self, block: np.ndarray) -> np.ndarray:
-        """Noisy copy of ``block`` (float64 in, float64 out)."""
+    def apply(self, block: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Noisy float32 copy of ``block`` (float64 ``[n, channels]``), into ``out`` if given."""
         n = block.shape[0]
-        if self._pool_pos + n > len(self._pool):
+        if self._pool_pos + n > len(self._white_draws):
             self._refill(n)
-        out = block + self._pool[self._pool_pos:self._pool_pos + n]
+        if out is None:
+            out = np.empty(block.shape, np.float32)
+        apply_noise(block, self._white_draws, self._walk_draws, self._pool_pos,
+                    self._white_cols, self.white, self._walk_cols, self.walk, self.bias,
+                    self._inv_step, self._step, self.limit, self.hold, self._last, self.count,
+                    out)
         self._pool_pos += n
-        out *= self._inv_step
-        np.round(out, out=out)
-        out *= self._step
-        if self._finite_limit:
-            np.minimum(out, self.limit, out=out)
-            np.maximum(out, -self.limit, out=out)
-        if self._holds:
-            out = self._hold(out, n)
         self.count += n
         return out

@@ -3,7 +3,7 @@
 MuJoCo sensors are declared in the robot's MJCF; :class:`SensorStream` maps their
 ``sensordata`` columns to channel names (``acc_x``, ``wheel_vel_FL``...), splits off
 ground-truth sensors (names starting ``true_``) that are not part of the stream, and applies the
-noise model to a whole ``[frame_skip, n]`` block at once.
+noise model to a whole ``[frame_skip, n]`` block at once (compiled kernels).
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from terrain_env.sensors.kernels import select_channels
 from terrain_env.sensors.noise import ChannelNoise, SensorNoise
 
 _SUFFIXES = {3: ("x", "y", "z"), 4: ("w", "x", "y", "z")}
@@ -59,6 +60,8 @@ class SensorStream:
         self.n_extra = len(extra_channels)
         self.noise = SensorNoise(self.channels, model.opt.timestep, noise_overrides) if noise \
             else None
+        self._block = np.empty((0, len(self.channels)))
+        self._no_extra = np.zeros((1, 0))
 
     def reset(self, rng: np.random.Generator) -> None:
         if self.noise is not None:
@@ -67,16 +70,20 @@ class SensorStream:
     def process(self, raw: np.ndarray, extra=None, disturb=None) -> np.ndarray:
         """``extra``: [n, n_extra] values, or n_extra scalars held over the block.
 
-        ``disturb(block)``: adds physical disturbances to the clean block in place (e.g. the
-        rover's motor effects) before the sensor noise, without copying ``raw``.
+        ``disturb(block)``: adds physical disturbances to the clean float64 block in place
+        (e.g. the rover's motor effects) before the sensor noise, without copying ``raw``.
         """
-        n_mj = len(self.index)
-        block = np.empty((raw.shape[0], n_mj + self.n_extra))
-        np.take(raw, self.index, axis=1, out=block[:, :n_mj])
+        n = raw.shape[0]
+        if self._block.shape[0] != n:
+            self._block = np.empty((n, len(self.channels)))
+        block = self._block
         if self.n_extra:
-            block[:, n_mj:] = extra
+            extra = np.asarray(extra, np.float64)
+            select_channels(raw, self.index, extra if extra.ndim == 2 else extra[None], block)
+        else:
+            select_channels(raw, self.index, self._no_extra, block)
         if disturb is not None:
             disturb(block)
         if self.noise is not None:
-            block = self.noise.apply(block)
+            return self.noise.apply(block)
         return block.astype(np.float32)

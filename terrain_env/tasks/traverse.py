@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -84,20 +85,31 @@ class VibrationMeter:
 
     def __init__(self, window: int):
         self.window = max(int(window), 1)
-        self.history = np.zeros((self.window, 3))
-        self._avg: np.ndarray | None = None
+        self.history = np.zeros((self.window, 3))  # ring buffer of the last `window` samples
+        self._head = 0  # index of the oldest sample in `history`
 
     def reset(self, acc0: np.ndarray | None = None) -> None:
         self.history = np.tile(np.zeros(3) if acc0 is None else acc0, (self.window, 1))
+        self._head = 0
 
     def __call__(self, acc: np.ndarray, dt: float) -> float:
-        w, n = self.window, len(acc)
-        seq = np.concatenate([self.history, acc])
-        if self._avg is None or self._avg.shape[0] != n:
-            # row j averages seq[j + 1 : j + 1 + w], the w samples ending at block sample j
-            self._avg = np.zeros((n, w + n))
-            for j in range(n):
-                self._avg[j, j + 1: j + 1 + w] = 1.0 / w
-        d = acc - self._avg @ seq
-        self.history = seq[-w:]
-        return float(np.einsum("ij,ij->", d, d) * dt)
+        cost, self._head = _vibration(acc, self.history, self._head)
+        return cost * dt
+
+
+@njit(cache=True)
+def _vibration(acc, history, head):
+    """Push each sample of ``acc`` into the ring buffer and sum |a - mean(buffer)|^2."""
+    w = history.shape[0]
+    total = 0.0
+    for i in range(acc.shape[0]):
+        for a in range(3):
+            history[head, a] = acc[i, a]
+        head = (head + 1) % w
+        for a in range(3):
+            m = 0.0
+            for j in range(w):
+                m += history[j, a]
+            d = acc[i, a] - m / w
+            total += d * d
+    return total, head

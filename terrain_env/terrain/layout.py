@@ -9,7 +9,6 @@ A :class:`TerrainLayout` is a validated description (``from_spec(dict | str)``);
 from __future__ import annotations
 
 import copy
-from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,21 +80,6 @@ class TileMap:
         inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
         flat = self.tile_material.ravel()
         return np.where(inside, flat[np.clip(ix, 0, nx - 1) * ny + np.clip(iy, 0, ny - 1)], -1)
-
-    def material_ids_fast(self, xs, ys) -> list[int]:
-        """Scalar-loop version of :meth:`material_id_at` for a handful of points (hot path)."""
-        xe, ye = self._xe_list, self._ye_list
-        nx, ny = self.shape
-        out = []
-        for x, y in zip(xs, ys, strict=True):
-            ix, iy = bisect_right(xe, x) - 1, bisect_right(ye, y) - 1
-            out.append(self._flat_list[ix * ny + iy] if 0 <= ix < nx and 0 <= iy < ny else -1)
-        return out
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_xe_list", self.x_edges.tolist())
-        object.__setattr__(self, "_ye_list", self.y_edges.tolist())
-        object.__setattr__(self, "_flat_list", self.tile_material.ravel().tolist())
 
     def key(self) -> tuple:
         """Hashable identity, so an arena is rebuilt only when the layout changes."""

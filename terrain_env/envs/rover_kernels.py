@@ -1,0 +1,96 @@
+"""Compiled per-step pieces of ``RoverEnv`` (numba; see ``terrain_env.sensors.kernels``).
+
+Each replaced a handful of numpy calls on arrays of 4-30 values, where call overhead was the
+whole cost. Column arguments are start indices of contiguous groups of the raw sensordata
+block or of the stream block.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def material_ids(points, bodies, x_edges, y_edges, flat, ny, out):
+    """Tile material id under ``points[bodies[k], :2]`` into ``out[k]`` (-1 off the map)."""
+    nx = x_edges.shape[0] - 1
+    for k in range(bodies.shape[0]):
+        x, y = points[bodies[k], 0], points[bodies[k], 1]
+        ix = int(np.searchsorted(x_edges, x, side="right")) - 1
+        iy = int(np.searchsorted(y_edges, y, side="right")) - 1
+        out[k] = flat[ix * ny + iy] if 0 <= ix < nx and 0 <= iy < ny else -1
+
+
+@njit(cache=True)
+def rolling_resistance(ids, table, k, qvel, dofs, qfrc):
+    """Torque opposing each wheel's rotation: roll coefficient of its material x ``k``."""
+    for w in range(dofs.shape[0]):
+        i = ids[w]
+        qfrc[dofs[w]] = -table[i] * k * math.tanh(2.0 * qvel[dofs[w]])
+
+
+@njit(cache=True)
+def motor_effects(raw, trq0, wpos0, teeth, mag_coupling, gear_amp, block, mag0, acc_z):
+    """Add the motors' magnetic field (torque @ coupling) and the gear-mesh tone
+    (sum |torque| sin(teeth x wheel angle) x amplitude) to the stream block in place."""
+    for i in range(raw.shape[0]):
+        tone = 0.0
+        for w in range(4):
+            t = raw[i, trq0 + w]
+            for a in range(3):
+                block[i, mag0 + a] += t * mag_coupling[w, a]
+            tone += abs(t) * math.sin(raw[i, wpos0 + w] * teeth) * gear_amp[w]
+        block[i, acc_z] += tone
+
+
+@njit(cache=True)
+def power_and_slip(raw, wvel0, trq0, vel_col, rim_weights):
+    """Sums over the block of the wheels' |torque x speed| (W) and of the slip speed
+    |mean rim speed - forward ground speed| (m/s)."""
+    power, slip = 0.0, 0.0
+    for i in range(raw.shape[0]):
+        rim = 0.0
+        for w in range(4):
+            power += abs(raw[i, wvel0 + w] * raw[i, trq0 + w])
+            rim += raw[i, wvel0 + w] * rim_weights[w]
+        slip += abs(rim - raw[i, vel_col])
+    return power, slip
+
+
+@njit(cache=True)
+def observation_stats(s, acc0, gyro0, quat0, wvel0, trq0, radius, obs):
+    """Fill the stream-derived fields of the observation (see ``rover.OBS_FIELDS``):
+    speed estimate, gyro/acc means, acc std, roll/pitch (last sample), torque means."""
+    n = s.shape[0]
+    inv = 1.0 / n
+    speed = 0.0
+    for w in range(4):
+        m = 0.0
+        for i in range(n):
+            m += s[i, wvel0 + w]
+        speed += m
+        t = 0.0
+        for i in range(n):
+            t += s[i, trq0 + w]
+        obs[15 + w] = t * inv
+    obs[0] = speed * inv * radius / 4
+    for a in range(3):
+        g, m = 0.0, 0.0
+        for i in range(n):
+            g += s[i, gyro0 + a]
+            m += s[i, acc0 + a]
+        m *= inv
+        var = 0.0
+        for i in range(n):
+            d = s[i, acc0 + a] - m
+            var += d * d
+        obs[2 + a] = g * inv
+        obs[5 + a] = m
+        obs[8 + a] = math.sqrt(var * inv)
+    w, x = float(s[n - 1, quat0]), float(s[n - 1, quat0 + 1])
+    y, z = float(s[n - 1, quat0 + 2]), float(s[n - 1, quat0 + 3])
+    obs[11] = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    obs[12] = math.asin(min(max(2 * (w * y - z * x), -1.0), 1.0))
