@@ -11,6 +11,7 @@ from terrain_env.robots.quadruped import QuadrupedModel
 from terrain_env.sensors import kernels
 from terrain_env.sensors.noise import ChannelNoise, SensorNoise
 from terrain_env.tasks.traverse import VibrationMeter, _vibration
+from terrain_env.terrain.kernels import material_ids
 
 
 def _noise(channels=("acc_x", "gyro_z", "mag_x", "wheel_pos_FL", "cmd_vx")) -> SensorNoise:
@@ -102,7 +103,7 @@ def test_material_ids_and_power_slip_match_numpy() -> None:
     flat = np.array([0, 1, 2, 3])
     pts = np.array([[0.5, -0.5, 0], [2.0, 0.5, 0], [5.0, 0.0, 0], [1.0, 0.0, 0]])
     out = np.zeros(4, np.int64)
-    rk.material_ids(pts, np.arange(4), xe, ye, flat, 2, out)
+    material_ids(pts, np.arange(4), xe, ye, flat, 2, out)
     assert out.tolist() == [0, 3, -1, 3]
     raw = np.random.default_rng(5).normal(size=(8, 12))
     power, slip = rk.power_and_slip(raw, 0, 4, 8, np.full(4, 0.025))

@@ -15,6 +15,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from terrain_env.envs.kernels import clip_finite, state_ok
 from terrain_env.sensors.noise import ChannelNoise
 from terrain_env.sensors.stream import SensorStream, sensor_columns
 from terrain_env.terrain.arena import Arena
@@ -94,7 +95,8 @@ class TerrainEnv(gym.Env):
         self._raw = np.zeros((self.frame_skip, self.model.nsensordata))
         # cached views: attribute access on MjData builds a new array object each time
         self._sd, self._qpos, self._qvel = self.data.sensordata, self.data.qpos, self.data.qvel
-        self._bad_qacc = 0
+        self._warnings, self._n_bad = self.data.warning, 0
+        self._dt = self.model.opt.timestep * self.frame_skip
         self._arena_key = tilemap.key()
         if self._renderer is not None:
             self._renderer.close()
@@ -110,13 +112,13 @@ class TerrainEnv(gym.Env):
             seed = zlib.crc32(repr(tilemap.key()).encode()) ^ int(self.texture_seed)
             self._build(tilemap, np.random.default_rng(seed))
         mujoco.mj_resetData(self.model, self.data)
-        self._bad_qacc = 0
+        self._n_bad = 0
 
     # -- properties --------------------------------------------------------------------------
     @property
     def dt(self) -> float:
         """Control period in seconds (``timestep * frame_skip``)."""
-        return self.model.opt.timestep * self.frame_skip
+        return self._dt
 
     @property
     def sensor_rate_hz(self) -> float:
@@ -132,11 +134,10 @@ class TerrainEnv(gym.Env):
         shape = self.action_space.shape
         if a.shape != shape:
             raise ValueError(f"action must have shape {shape}, got {a.shape}")
-        if not np.isfinite(a.sum()):
+        if not clip_finite(a, self._act_low, self._act_high):
             raise ValueError(f"action contains NaN or inf: {a.tolist()} (allowed: finite values "
                              f"in [{self.action_space.low.min()}, {self.action_space.high.max()}])")
-        np.minimum(a, self._act_high, out=a)
-        return np.maximum(a, self._act_low, out=a)
+        return a
 
     def _simulate(self) -> bool:
         """Step the physics ``frame_skip`` times into ``self._raw``; False if it blew up."""
@@ -144,14 +145,14 @@ class TerrainEnv(gym.Env):
         for k in range(self.frame_skip):
             step(m, d)
             raw[k] = sd
-        v = float(np.dot(self._qvel, self._qvel))  # NaN propagates; one call checks both
-        # MuJoCo resets the state itself on a bad acceleration: count that as a blow-up too
-        w = d.warning
+        # MuJoCo resets the data itself on a bad position, velocity or acceleration (with a
+        # warning): count that as a blow-up too
+        w = self._warnings
         bad = w[_BADQPOS].number + w[_BADQVEL].number + w[_BADQACC].number
-        if bad != self._bad_qacc:
-            self._bad_qacc = bad
+        if bad != self._n_bad:
+            self._n_bad = bad
             return False
-        return v < 1e6 and bool(np.isfinite(self._qpos.sum()))
+        return state_ok(self._qpos, self._qvel, 1e3)
 
     def _substep_positions(self) -> np.ndarray:
         """Ground-truth world positions of the robot at each substep of the last block."""

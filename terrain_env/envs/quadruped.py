@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import bisect
 import math
 from pathlib import Path
 from typing import Any
@@ -12,6 +11,12 @@ import numpy as np
 from gymnasium import spaces
 
 from terrain_env.envs.base import TerrainEnv, check_choice
+from terrain_env.envs.quadruped_kernels import (
+    joint_targets,
+    lowest_z,
+    observation,
+    slip_and_work,
+)
 from terrain_env.robots.gait import GAIT_ACTION_FIELDS, TrotGenerator, command_from_action
 from terrain_env.robots.quadruped import (
     LEG_JOINTS,
@@ -22,7 +27,8 @@ from terrain_env.robots.quadruped import (
 )
 from terrain_env.sensors.noise import ChannelNoise
 from terrain_env.sensors.stream import sensor_columns
-from terrain_env.tasks.velocity import VelocityConfig, VelocityTask
+from terrain_env.tasks.velocity import TERMS, VelocityConfig, VelocityTask
+from terrain_env.terrain.kernels import material_ids
 from terrain_env.terrain.layout import TerrainLayout
 
 TASKS = ("velocity",)
@@ -35,6 +41,7 @@ STREAM_SENSORS = ("acc", "gyro", *(f"joint_pos_{s}" for s in JOINT_SUFFIXES),
 FOOT_VEL_CHANNELS = tuple(f"foot_vel_{leg}_{a}" for leg in LEGS for a in "xyz")
 CMD_CHANNELS = ("cmd_vx", "cmd_vy", "cmd_vz", "cmd_wx", "cmd_wy", "cmd_wz")
 FINISH_MARGIN_M = 0.3  # the course counts as done this close to the arena's far end
+_REWARD_KEYS = {k: f"reward_{k}" for k in TERMS}
 JOINT_ACTION_SCALE = np.tile([0.3, 0.6, 0.6], 4)  # rad per unit action around the stance pose
 
 
@@ -159,7 +166,8 @@ class QuadrupedEnv(TerrainEnv):
             m.actuator_biasprm[acts, 1] = -self.kp
         if self.kv is not None:
             m.actuator_biasprm[acts, 2] = -self.kv
-        self._acts = acts
+        self._acts = np.asarray(acts, np.int64)
+        self._ctrl = self.data.ctrl
         self._stance = self.robot.standing_pose()
         rng = self.robot.joint_range
         self._q_lo, self._q_hi = rng[:, 0], rng[:, 1]
@@ -187,21 +195,11 @@ class QuadrupedEnv(TerrainEnv):
         self._v_gyro = sd[self._cols["gyro"]]
         self._v_trunk_pos, self._v_trunk_mat = d.xpos[tid], d.xmat[tid]
         self._v_site_xpos = d.site_xpos
-        tm = self.arena.tilemap
         self._bounds = tuple(float(b) for b in self.arena.bounds)
-        self._x_edges, self._y_edges = tm.x_edges.tolist(), tm.y_edges.tolist()
-        self._nx, self._ny = tm.shape
-        self._tile_ids = tm.tile_material.tolist()
-
-    def _simulate(self) -> bool:
-        """The base's substep loop with a cached ``sensordata`` view and a cheaper blow-up test
-        (same results, ~10 us less per step)."""
-        m, d, raw, sd = self.model, self.data, self._raw, self._sensordata
-        step = mujoco.mj_step
-        for k in range(self.frame_skip):
-            step(m, d)
-            raw[k] = sd
-        return math.isfinite(float(d.qpos.sum())) and float(np.abs(d.qvel).max()) < 1e3
+        self._tiles = self.arena.tilemap.lookup_arrays()
+        self._ids_buf = np.zeros(5, np.int64)
+        self._foot_sites = np.asarray(self.robot.foot_site_ids, np.int64)
+        self._trunk_row = np.array([tid], np.int64)
 
     def _place_robot(self) -> None:
         d = self.data
@@ -243,8 +241,8 @@ class QuadrupedEnv(TerrainEnv):
             # the stream's command is what the locomotion controller executes (paper 002)
             self._extra[:, ncmd:] = (gc.vx, gc.vy, 0.0, 0.0, 0.0, gc.yaw_rate)
         else:
-            target = self._stance + a * JOINT_ACTION_SCALE
-            d.ctrl[self._acts] = np.minimum(np.maximum(target, self._q_lo), self._q_hi)
+            joint_targets(self._stance, a, JOINT_ACTION_SCALE, self._q_lo, self._q_hi,
+                          self._acts, self._ctrl)
             self._gait.phase = (self._gait.phase + 3.0 * dt) % 1.0
             self._extra[:, ncmd:] = cmd  # no gait command: the task's target velocity
         self._last_action = a
@@ -253,11 +251,10 @@ class QuadrupedEnv(TerrainEnv):
         sensors = self._sensors(raw)
         self._time += dt
         sub_dt = self.model.opt.timestep
-        in_contact = raw[:, self._ff] > self.task_config.contact_force_n  # [n, 4]
-        fv = raw[:, self._fv].T  # [12, n]: leg x (x, y, z)
-        slip = float(np.sum(np.sqrt(fv[0::3] ** 2 + fv[1::3] ** 2) * in_contact.T) * sub_dt) \
-            if ok else 0.0
-        energy = float(np.sum(np.abs(raw[:, self._tq] * raw[:, self._jv])) * sub_dt)
+        slip, power = slip_and_work(raw, self._ff.start, self._fv.start, self._tq.start,
+                                    self._jv.start, self.task_config.contact_force_n)
+        slip = slip * sub_dt if ok else 0.0
+        energy = power * sub_dt
         termination = self._termination(ok)
         fell = termination not in (None, "finished")  # a failure: fall, left the arena, NaN
         if ok:
@@ -272,7 +269,9 @@ class QuadrupedEnv(TerrainEnv):
         obs = self._observation(sensors) if ok else np.zeros(self.observation_space.shape,
                                                              np.float32)
         info = self._info(sensors, slip, termination)
-        info.update({f"reward_{k}": v for k, v in terms.items()})
+        keys = _REWARD_KEYS
+        for k, v in terms.items():
+            info[keys[k]] = v
         if self.render_mode == "human":
             self.render()
         return obs, reward, termination is not None, False, info
@@ -302,30 +301,23 @@ class QuadrupedEnv(TerrainEnv):
             return "finished"
         if not (x0 <= x <= x1 and y0 <= y <= y1):
             return "off_arena"
-        feet_z = float(self._v_site_xpos[self.robot.foot_site_ids, 2].min())
+        feet_z = lowest_z(self._v_site_xpos, self._foot_sites)
         up_z = float(self._v_trunk_mat[8])
         return self._task.fallen(float(z), feet_z, up_z, self.robot.standing_height)
 
     def _observation(self, s: np.ndarray) -> np.ndarray:
-        c, last, o = self._ch, s[-1], self._obs_buf
-        w, x, y, z = self._v_quat.tolist()
-        o[0:3] = (2 * (w * y - x * z), -2 * (w * x + y * z), 2 * (x * x + y * y) - 1)
-        o[3:6] = last[c["gyro_x"] : c["gyro_x"] + 3]  # gravity above: world -z, trunk frame
-        jp = c["joint_pos_FL_hip"]
-        np.subtract(last[jp : jp + 12], self._stance, out=o[6:18])
-        o[18:30] = last[jp + 12 : jp + 24]
-        o[30:34] = last[c["foot_force_FL"] : c["foot_force_FL"] + 4] > self._contact_n
-        ph = 2 * math.pi * self._gait.phase
-        cmd = self._task.command
-        o[34:39] = (cmd[0], cmd[1], cmd[5], math.sin(ph), math.cos(ph))
-        o[39:] = self._last_action
+        c, o = self._ch, self._obs_buf
+        observation(s, self._v_quat, c["gyro_x"], c["joint_pos_FL_hip"], c["foot_force_FL"],
+                    self._stance, self._contact_n, self._task.command, self._gait.phase,
+                    self._last_action, o)
         return o.copy()
 
     def _info(self, sensors: np.ndarray, slip: float, termination: str | None) -> dict[str, Any]:
         x, y, z = self._v_trunk_pos.tolist()
-        feet = self._v_site_xpos[self.robot.foot_site_ids].tolist()
-        ids = [self._material_id(p[0], p[1]) for p in feet]
-        ids.append(self._material_id(x, y))
+        ids = self._ids_buf
+        material_ids(self._v_site_xpos, self._foot_sites, *self._tiles, ids)
+        material_ids(self.data.xpos, self._trunk_row, *self._tiles, ids[4:])
+        ids = ids.tolist()
         names = self.arena.material_names
         return {
             "sensors": sensors,
@@ -339,14 +331,6 @@ class QuadrupedEnv(TerrainEnv):
             "termination": termination,
             "physics_error": termination == "physics_error",
         }
-
-    def _material_id(self, x: float, y: float) -> int:
-        """Material id at a point (-1 off the arena): bisect on the tile edges, no numpy."""
-        i = bisect.bisect_right(self._x_edges, x) - 1
-        j = bisect.bisect_right(self._y_edges, y) - 1
-        if 0 <= i < self._nx and 0 <= j < self._ny:
-            return self._tile_ids[i][j]
-        return -1
 
     @property
     def gait_fields(self) -> tuple[str, ...]:

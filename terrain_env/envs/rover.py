@@ -11,7 +11,6 @@ from gymnasium import spaces
 
 from terrain_env.envs.base import TerrainEnv, check_choice
 from terrain_env.envs.rover_kernels import (
-    material_ids,
     motor_effects,
     observation_stats,
     power_and_slip,
@@ -27,6 +26,7 @@ from terrain_env.tasks.traverse import (
     lane_errors,
     stanley_yaw_rate,
 )
+from terrain_env.terrain.kernels import material_ids
 from terrain_env.terrain.layout import TerrainLayout
 
 TASKS = ("traverse",)
@@ -145,9 +145,7 @@ class RoverEnv(TerrainEnv):
         self._rim_weights = np.full(4, self.robot.wheel_radius / 4)
         self._probe_bodies = np.array([*self._wheel_body, self._chassis])
         self._ids_buf = np.zeros(5, np.int64)
-        tm = self.arena.tilemap
-        self._tiles = (tm.x_edges.astype(np.float64), tm.y_edges.astype(np.float64),
-                       tm.tile_material.ravel().astype(np.int64), int(tm.shape[1]))
+        self._tiles = self.arena.tilemap.lookup_arrays()
         # material roll values are lever arms for the 0.098 m reference wheel: the same rolling
         # resistance coefficient (lever / radius) on any wheel
         self._roll_scale = self.robot.wheel_radius / rover.WHEEL_RADIUS

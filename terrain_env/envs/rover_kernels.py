@@ -9,19 +9,7 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
-
-
-@njit(cache=True)
-def material_ids(points, bodies, x_edges, y_edges, flat, ny, out):
-    """Tile material id under ``points[bodies[k], :2]`` into ``out[k]`` (-1 off the map)."""
-    nx = x_edges.shape[0] - 1
-    for k in range(bodies.shape[0]):
-        x, y = points[bodies[k], 0], points[bodies[k], 1]
-        ix = int(np.searchsorted(x_edges, x, side="right")) - 1
-        iy = int(np.searchsorted(y_edges, y, side="right")) - 1
-        out[k] = flat[ix * ny + iy] if 0 <= ix < nx and 0 <= iy < ny else -1
 
 
 @njit(cache=True)

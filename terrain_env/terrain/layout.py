@@ -81,6 +81,12 @@ class TileMap:
         flat = self.tile_material.ravel()
         return np.where(inside, flat[np.clip(ix, 0, nx - 1) * ny + np.clip(iy, 0, ny - 1)], -1)
 
+    def lookup_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """(x edges, y edges, raveled tile materials, tiles along y): the arguments of the
+        compiled ``terrain.kernels.material_ids``."""
+        return (self.x_edges.astype(np.float64), self.y_edges.astype(np.float64),
+                self.tile_material.ravel().astype(np.int64), int(self.shape[1]))
+
     def key(self) -> tuple:
         """Hashable identity, so an arena is rebuilt only when the layout changes."""
         return (self.x_edges.tobytes(), self.y_edges.tobytes(), self.materials,
