@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from fractions import Fraction
 
 import numpy as np
+from numba import njit
 from scipy.signal import firwin
 
 from classifiers.base import WindowClassifier
@@ -43,7 +44,7 @@ class StreamResampler:
         self.Q = -(-len(h) // self.L)
         padded = np.zeros(self.Q * self.L)
         padded[: len(h)] = h
-        self._phases = padded.reshape(self.Q, self.L).T  # [L, Q]: h[p + q L]
+        self._phases = np.ascontiguousarray(padded.reshape(self.Q, self.L).T)  # [L, Q]: h[p + q L]
         self.delay_s = (len(h) - 1) / 2 / (rate_in * self.L)
         self.reset()
 
@@ -66,12 +67,8 @@ class StreamResampler:
         buf = np.concatenate([self._hist, x])
         n_after = self.n_in + len(x)
         k_end = -(-(n_after * self.L) // self.M)
-        ks = np.arange(self.n_out, k_end)
-        pos = ks * self.M
-        phase, local = pos % self.L, pos // self.L - self.n_in + self.Q - 1
-        y = np.zeros((len(ks), self.n_channels))
-        for q in range(self.Q):  # fixed summation order: identical for every chunking
-            y += self._phases[phase, q][:, None] * buf[local - q]
+        y = np.zeros((k_end - self.n_out, self.n_channels))
+        _polyphase(buf, self._phases, self.n_out, self.n_in, self.L, self.M, y)
         self._hist = buf[len(buf) - (self.Q - 1):] if self.Q > 1 else buf[:0]
         self.n_in, self.n_out = n_after, k_end
         return y
@@ -79,6 +76,21 @@ class StreamResampler:
     def input_index(self, k: np.ndarray) -> np.ndarray:
         """Index of the input sample at which output ``k`` became available."""
         return (np.asarray(k) * self.M) // self.L
+
+
+@njit(cache=True)
+def _polyphase(buf, phases, k0, n_in, L, M, y):
+    """Output samples ``k0 ..`` of the polyphase filter into ``y``; ``buf`` holds the Q - 1
+    history samples then the new input (input index ``n_in`` at ``buf[Q - 1]``). The taps are
+    summed in a fixed order, so every chunking of the stream gives identical outputs."""
+    Q = phases.shape[1]
+    for r in range(y.shape[0]):
+        pos = (k0 + r) * M
+        phase, local = pos % L, pos // L - n_in + Q - 1
+        for q in range(Q):
+            h = phases[phase, q]
+            for c in range(y.shape[1]):
+                y[r, c] += h * buf[local - q, c]
 
 
 class OnlineClassifier:

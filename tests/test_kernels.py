@@ -122,3 +122,16 @@ def test_foot_velocity_kernel_matches_jacobian() -> None:
     ref = kin.foot_velocity(s[:, 0:12].astype(np.float64).reshape(8, 4, 3),
                             s[:, 12:24].astype(np.float64).reshape(8, 4, 3))
     np.testing.assert_allclose(s[:, 24:36], ref.reshape(8, 12), rtol=1e-5, atol=1e-6)
+
+
+def test_fft_features_match_numpy_definition() -> None:
+    from classifiers.features.fft import fft_features
+
+    X = np.random.default_rng(7).normal(size=(6, 100, 3)) * 3 + 1
+    X[0, :, 1] = 2.0  # a constant axis: std 0, left unscaled
+    std = X.std(axis=1, keepdims=True)
+    z = (X - X.mean(axis=1, keepdims=True)) / np.where(std > 0, std, 1.0)
+    mag = np.abs(np.fft.fft(z, n=64, axis=1))
+    lo, span = mag.min(axis=1, keepdims=True), np.ptp(mag, axis=1, keepdims=True)
+    ref = ((mag - lo) / np.where(span > 0, span, 1.0)).transpose(0, 2, 1).reshape(6, -1)
+    np.testing.assert_allclose(fft_features(X, 64), ref, rtol=1e-12, atol=1e-12)

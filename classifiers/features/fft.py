@@ -9,6 +9,7 @@ are zero-padded or truncated to ``n_fft`` samples, as ``numpy.fft.fft(x, n)`` do
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
 def fft_features(X: np.ndarray, n_fft: int = 100) -> np.ndarray:
@@ -16,10 +17,47 @@ def fft_features(X: np.ndarray, n_fft: int = 100) -> np.ndarray:
     if int(n_fft) != n_fft or n_fft < 2:
         raise ValueError(f"n_fft must be an integer >= 2, got {n_fft!r}")
     X = np.asarray(X, dtype=np.float64)
-    std = X.std(axis=1, keepdims=True)
-    z = (X - X.mean(axis=1, keepdims=True)) / np.where(std > 0, std, 1.0)
-    mag = np.abs(np.fft.fft(z, n=int(n_fft), axis=1))  # [n, n_fft, A]
-    lo = mag.min(axis=1, keepdims=True)
-    span = mag.max(axis=1, keepdims=True) - lo
-    scaled = (mag - lo) / np.where(span > 0, span, 1.0)
-    return scaled.transpose(0, 2, 1).reshape(len(X), -1)
+    mag = np.abs(np.fft.fft(_zscore(X), n=int(n_fft), axis=1))  # [n, n_fft, A]
+    out = np.empty((len(X), X.shape[2] * int(n_fft)))
+    _scale_axes(mag, out)
+    return out
+
+
+@njit(cache=True)
+def _zscore(X):
+    """Per window and axis: subtract the mean, divide by the (population) std if > 0."""
+    n, T, A = X.shape
+    z = np.empty_like(X)
+    for i in range(n):
+        for a in range(A):
+            m = 0.0
+            for t in range(T):
+                m += X[i, t, a]
+            m /= T
+            v = 0.0
+            for t in range(T):
+                d = X[i, t, a] - m
+                v += d * d
+            sd = np.sqrt(v / T)
+            if not sd > 0:
+                sd = 1.0
+            for t in range(T):
+                z[i, t, a] = (X[i, t, a] - m) / sd
+    return z
+
+
+@njit(cache=True)
+def _scale_axes(mag, out):
+    """``mag [n, F, A]`` scaled to [0, 1] per window and axis -> ``out [n, A * F]`` (axis-major)."""
+    n, F, A = mag.shape
+    for i in range(n):
+        for a in range(A):
+            lo, hi = np.inf, -np.inf
+            for f in range(F):
+                lo = min(lo, mag[i, f, a])
+                hi = max(hi, mag[i, f, a])
+            span = hi - lo
+            if not span > 0:
+                span = 1.0
+            for f in range(F):
+                out[i, a * F + f] = (mag[i, f, a] - lo) / span

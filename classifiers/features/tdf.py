@@ -14,6 +14,7 @@ NZC counts successive pairs with ``x_i * x_{i+1} < 0`` and ``|x_i - x_{i+1}| >= 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 TDF_NAMES: tuple[str, ...] = ("MAV", "NZC", "NSSC", "RMS", "WL", "WAMP", "MAX", "MIN", "PTP")
 # the paper drops the features that depend on a sensor's unknown bias (gravity, Earth field)
@@ -81,7 +82,8 @@ class StreamingTDF:
     ``update(block)`` accepts any number of samples ``[n, C]`` (``n = 1`` is the per-sample update)
     and returns the windows completed by it as ``(end_index, features [m, C, 9])``; the result does
     not depend on how the stream is cut into blocks. ``end_index`` is the global index of the
-    window's last sample.
+    window's last sample. The open windows live in fixed slots (``ceil(window / hop)`` of them)
+    updated by one compiled loop per block (``_tdf_update``).
     """
 
     def __init__(self, n_channels: int, window: int, hop: int, th: np.ndarray,
@@ -91,17 +93,18 @@ class StreamingTDF:
         self.n_channels, self.window, self.hop = int(n_channels), int(window), int(hop)
         self.th = np.broadcast_to(np.asarray(th, float), (n_channels,)).copy()
         self.th_slope = np.broadcast_to(np.asarray(th_slope, float), (n_channels,)).copy()
-        self.max_block = max(int(max_block), 1)
+        self.max_block = max(int(max_block), 1)  # kept for API compatibility; any size works
+        self._slots = -(-self.window // self.hop) + 1
         self.reset()
 
     def reset(self) -> None:
-        C = self.n_channels
+        C, K = self.n_channels, self._slots
         self.n_seen = 0
         self._prev = np.zeros((2, C))
-        self._starts = np.zeros(0, dtype=np.int64)
-        self._acc = np.zeros((0, _N_ACC, C))
-        self._max = np.zeros((0, C))
-        self._min = np.zeros((0, C))
+        self._starts = np.full(K, -1, dtype=np.int64)  # -1: free slot
+        self._acc = np.zeros((K, _N_ACC, C))
+        self._max = np.zeros((K, C))
+        self._min = np.zeros((K, C))
 
     def update(self, block: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         block = np.asarray(block, dtype=np.float64)
@@ -109,74 +112,70 @@ class StreamingTDF:
             block = block[None]
         if block.ndim != 2 or block.shape[1] != self.n_channels:
             raise ValueError(f"expected samples [n, {self.n_channels}], got {block.shape}")
-        if 0 < len(block) <= self.max_block:
-            return self._update(block)
-        ends, feats = [], []
-        for i in range(0, len(block), self.max_block):
-            e, f = self._update(block[i : i + self.max_block])
-            ends.append(e)
-            feats.append(f)
-        if not ends:
-            return np.zeros(0, dtype=np.int64), np.zeros((0, self.n_channels, len(TDF_NAMES)))
-        return np.concatenate(ends), np.concatenate(feats)
+        n = len(block)
+        cap = n // self.hop + 1
+        ends = np.empty(cap, dtype=np.int64)
+        feats = np.empty((cap, self.n_channels, len(TDF_NAMES)))
+        m = _tdf_update(block, self.n_seen, self.window, self.hop, self.th, self.th_slope,
+                        self._prev, self._starts, self._acc, self._max, self._min, ends, feats)
+        self.n_seen += n
+        return ends[:m], feats[:m]
 
-    def _update(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = len(x)
-        b0, b1 = self.n_seen, self.n_seen + n
-        first = -(-b0 // self.hop) * self.hop
-        new = np.arange(first, b1, self.hop, dtype=np.int64)
-        if len(new):
-            C = self.n_channels
-            self._starts = np.concatenate([self._starts, new])
-            self._acc = np.concatenate([self._acc, np.zeros((len(new), _N_ACC, C))])
-            self._max = np.concatenate([self._max, np.full((len(new), C), -np.inf)])
-            self._min = np.concatenate([self._min, np.full((len(new), C), np.inf)])
-        if b0 == 0:  # the first samples have no predecessors: masked below, any value will do
-            self._prev[:] = x[0]
-        if n == 1:
-            self._update_one(x[0])
-        else:
-            self._update_block(x, b0, b1)
-        self.n_seen = b1
-        done = self._starts + self.window <= b1
-        if not done.any():
-            return np.zeros(0, dtype=np.int64), np.zeros((0, self.n_channels, len(TDF_NAMES)))
-        out_end = self._starts[done] + self.window - 1
-        out = _finish(self._acc[done], self._max[done], self._min[done], self.window)
-        keep = ~done
-        self._starts, self._acc = self._starts[keep], self._acc[keep]
-        self._max, self._min = self._max[keep], self._min[keep]
-        return out_end, out
 
-    def _update_one(self, x: np.ndarray) -> None:
-        """One sample: every open window adds the same increments; the windows that started one
-        or two samples ago have no pair or triple yet, so those accumulators stay exactly 0 (as in
-        the masked block path, which makes the two bit-identical)."""
-        c = _contributions(x, self._prev[1], self._prev[0], self.th, self.th_slope)
-        self._acc += c
-        rel = self.n_seen - self._starts
-        if len(rel) and rel[-1] <= 1:  # the newest windows are last
-            self._acc[rel == 0, 2:] = 0.0
-            self._acc[rel == 1, 5] = 0.0
-        np.maximum(self._max, x, out=self._max)
-        np.minimum(self._min, x, out=self._min)
-        self._prev[0] = self._prev[1]
-        self._prev[1] = x
-
-    def _update_block(self, x: np.ndarray, b0: int, b1: int) -> None:
-        xe = np.concatenate([self._prev, x])
-        c = _contributions(x, xe[1:-1], xe[:-2], self.th, self.th_slope)  # [n, 6, C]
-        g = np.arange(b0, b1)[None, :]
-        s = self._starts[:, None]
-        inside = g < s + self.window
-        m1 = (g >= s) & inside
-        m2 = (g >= s + 1) & inside
-        m3 = (g >= s + 2) & inside
-        mask = np.stack([m1, m1, m2, m2, m2, m3], axis=-1)[..., None]  # [K, n, 6, 1]
-        contrib = np.where(mask, c[None], 0.0)
-        stacked = np.concatenate([self._acc[:, None], contrib], axis=1)
-        self._acc = np.add.accumulate(stacked, axis=1)[:, -1]
-        m1c = m1[..., None]
-        self._max = np.maximum(self._max, np.where(m1c, x[None], -np.inf).max(axis=1))
-        self._min = np.minimum(self._min, np.where(m1c, x[None], np.inf).min(axis=1))
-        self._prev = xe[-2:].copy()
+@njit(cache=True)
+def _tdf_update(x, n_seen, window, hop, th, th_s, prev, starts, acc, mx, mn, ends, feats):
+    """Feed samples ``x [n, C]`` (global indices from ``n_seen``) to the open windows; write the
+    completed ones to ``ends`` / ``feats`` and return how many. Accumulates in sample order, as
+    ``tdf_batch``, so both give bit-identical features."""
+    C = x.shape[1]
+    n_out = 0
+    for i in range(x.shape[0]):
+        g = n_seen + i
+        if g == 0:  # no predecessors: masked below, any value will do
+            for c in range(C):
+                prev[0, c] = x[0, c]
+                prev[1, c] = x[0, c]
+        if g % hop == 0:  # a new window starts here
+            k = 0
+            while starts[k] >= 0:
+                k += 1
+            starts[k] = g
+            acc[k] = 0.0
+            mx[k] = -np.inf
+            mn[k] = np.inf
+        for k in range(starts.shape[0]):
+            s = starts[k]
+            if s < 0:
+                continue
+            rel = g - s
+            for c in range(C):
+                v, p1, p2 = x[i, c], prev[1, c], prev[0, c]
+                acc[k, 0, c] += abs(v)
+                acc[k, 1, c] += v * v
+                if rel >= 1:
+                    ad = abs(v - p1)
+                    acc[k, 2, c] += ad
+                    acc[k, 3, c] += 1.0 if ad >= th[c] else 0.0
+                    acc[k, 4, c] += 1.0 if (v * p1 < 0 and ad >= th[c]) else 0.0
+                if rel >= 2:
+                    acc[k, 5, c] += 1.0 if (p1 - p2) * (p1 - v) >= th_s[c] else 0.0
+                mx[k, c] = max(mx[k, c], v)
+                mn[k, c] = min(mn[k, c], v)
+            if rel == window - 1:  # complete: finish the features, free the slot
+                ends[n_out] = g
+                for c in range(C):
+                    feats[n_out, c, 0] = acc[k, 0, c] / window
+                    feats[n_out, c, 1] = acc[k, 4, c]
+                    feats[n_out, c, 2] = acc[k, 5, c]
+                    feats[n_out, c, 3] = np.sqrt(acc[k, 1, c] / window)
+                    feats[n_out, c, 4] = acc[k, 2, c]
+                    feats[n_out, c, 5] = acc[k, 3, c]
+                    feats[n_out, c, 6] = mx[k, c]
+                    feats[n_out, c, 7] = mn[k, c]
+                    feats[n_out, c, 8] = mx[k, c] - mn[k, c]
+                n_out += 1
+                starts[k] = -1
+        for c in range(C):
+            prev[0, c] = prev[1, c]
+            prev[1, c] = x[i, c]
+    return n_out
