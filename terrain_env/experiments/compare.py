@@ -199,7 +199,9 @@ def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, co
     cfg = base.task_config
     row = {"belief": mode.label, "seed": seed, "layout": layout_name, "return": ret,
            **sums,
-           "success": int(termination == "finished" if robot == "rover" else termination is None),
+           # rover: reached the course end; quadruped: did not fail (finished or ran to the limit)
+           "success": int(termination == "finished" if robot == "rover"
+                          else termination in (None, "finished")),
            "time_s": steps * base.dt, "vibration": math.sqrt(sq / max(n_sq, 1)),
            "energy": -sums.get("reward_energy", 0.0) / cfg.energy_weight,
            "falls": int(termination in FAILURES),

@@ -91,7 +91,9 @@ _CATALOG = [
         rgba=(0.25, 0.55, 0.20, 1), labels=(0, 0, 1, 0), description="grass: soft, damped",
     ),
     TerrainMaterial(
-        "sand", (0.45, 0.01, 0.02), (0.03, 1.2), (0.1, 0.95, 0.04),
+        # solimp width 15 mm: with 40 mm the quadruped's small, heavily loaded feet sank
+        # through the soft layer (90th percentile 0.23 m) and the trot bogged for good
+        "sand", (0.45, 0.01, 0.02), (0.03, 1.2), (0.1, 0.95, 0.015),
         surface="hfield", pattern="ripples", roughness_rms_m=0.003, roughness_wavelength_m=0.12,
         hfield_cell_m=0.04, rgba=(0.86, 0.76, 0.50, 1), labels=(NAN, 1, NAN, NAN),
         description="loose sand: sinkage, high rolling resistance, 4 mm ripples",
