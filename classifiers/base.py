@@ -43,9 +43,14 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
     ``_fit(X, y_idx)`` and ``_predict_proba(X)`` on already-validated, channel-selected windows
     (``y_idx`` are integer class indices into ``classes_``). ``required_channels`` says which
     columns the method reads, given the names of the columns it was offered.
+
+    ``default_hop_s`` is the time between windows that the method's paper uses online (its
+    window stride): ``OnlineClassifier`` and ``TerrainBelief`` take it when no ``hop_s`` is
+    given. 0.05 s unless a method says otherwise (``fusion2025``: 0.1 s, stride 5 at 50 Hz).
     """
 
     multilabel: bool = False
+    default_hop_s: float = 0.05
 
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = ()):
         self.sample_rate_hz = sample_rate_hz

@@ -97,7 +97,9 @@ class OnlineClassifier:
     """A fitted window classifier fed a sample stream (implements ``OnlineTerrainClassifier``).
 
     ``window_s``: None takes the fitted window (``window_samples_`` at the classifier's rate);
-    a value must agree with it. ``hop_s``: time between beliefs. ``smoothing`` in [0, 1): weight of
+    a value must agree with it. ``hop_s``: time between beliefs; None takes the classifier's
+    ``default_hop_s`` (its paper's stride, 0.05 s unless it says otherwise; ``fusion2025``:
+    0.1 s). ``smoothing`` in [0, 1): weight of
     the previous belief in an exponential moving average (0 = the newest window alone).
     After each ``update``, ``events`` lists ``(stream_sample_index, belief)`` for every window
     completed, and ``belief_age_s`` is the time from the end of the newest belief's window to the
@@ -106,7 +108,7 @@ class OnlineClassifier:
 
     def __init__(self, window_clf: WindowClassifier, stream_rate_hz: float,
                  stream_channels: Sequence[str], window_s: float | None = None,
-                 hop_s: float = 0.05, smoothing: float = 0.0):
+                 hop_s: float | None = None, smoothing: float = 0.0):
         if not hasattr(window_clf, "window_samples_"):
             raise ValueError(f"{type(window_clf).__name__} is not fitted: call fit(X, y) first")
         self.clf = window_clf
@@ -115,6 +117,9 @@ class OnlineClassifier:
         if window_s is not None and abs(window_s * self.rate - self.window) > 0.5:
             raise ValueError(f"window_s={window_s} s is {window_s * self.rate:.1f} samples at "
                              f"{self.rate} Hz but the classifier was fitted on {self.window}")
+        if hop_s is None:
+            hop_s = float(getattr(window_clf, "default_hop_s", 0.05))
+        self.hop_s = float(hop_s)
         self.hop = int(round(hop_s * self.rate))
         if self.hop < 1:
             raise ValueError(f"hop_s={hop_s!r} is under one sample at {self.rate} Hz")

@@ -68,10 +68,12 @@ class Fusion2025(TorchWindowClassifier):
     ``heatmap_backbone`` (resnet18 | resnet34 | small), ``heatmap_size`` (``None`` = native
     image with a 3x3 stem; e.g. (224, 224) = the paper's resize with the ImageNet stem),
     ``label_update`` (separate = paper, joint = summed loss). Paper defaults: Adam lr 1e-5,
-    batch 25.
+    batch 25. Online (``OnlineClassifier``/``TerrainBelief`` without ``hop_s``) a window ends
+    every ``default_hop_s`` = 0.1 s: the paper's stride of 5 samples at 50 Hz.
     """
 
     multilabel = True
+    default_hop_s: ClassVar[float] = 0.1  # paper: 25-sample windows, stride 5, at 50 Hz
     test_params: ClassVar[dict] = {
         "epochs": 2, "heatmap_backbone": "small", "tunnel_width": 2, "tunnel_features": 8,
         "command_hidden": 8, "head_hidden": 16, "label_hidden": 8, "lr": 1e-3,

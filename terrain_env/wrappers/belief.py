@@ -55,8 +55,10 @@ class TerrainBelief(gym.Wrapper):
     Arguments: ``source`` (see the module docstring), ``classes`` (oracle/uniform only: the
     names the belief ranges over; ``classifiers.LABEL_NAMES`` gives the multi-label shape;
     default the layout's materials), ``window_s`` / ``hop_s`` (online settings for a window
-    classifier; the window must be the fitted one), ``smoothing`` (EMA weight of the previous
-    belief in [0, 1); per window for a window classifier, per step for a protocol object),
+    classifier; the window must be the fitted one; ``hop_s=None`` takes the classifier's
+    ``default_hop_s``, its paper's stride: 0.05 s, ``fusion2025`` 0.1 s), ``smoothing`` (EMA
+    weight of the previous belief in [0, 1); per window for a window classifier, per step for a
+    protocol object),
     ``torch_threads`` (threads for a torch model; 1 so vector-env workers do not oversubscribe).
     ``cautious`` fallbacks belong to the controller, not here.
     """
@@ -113,9 +115,9 @@ class TerrainBelief(gym.Wrapper):
 
             source = io.load(path)
         if isinstance(source, WindowClassifier):
-            hop = 0.05 if hop_s is None else hop_s
             smooth, self.smoothing = self.smoothing, 0.0  # the online classifier smooths
-            online = OnlineClassifier(source, self.rate_hz, self.env_channels, window_s, hop,
+            # hop_s None: the classifier's default_hop_s (its paper's stride; 0.05 s by default)
+            online = OnlineClassifier(source, self.rate_hz, self.env_channels, window_s, hop_s,
                                       smooth)  # raises on missing channels
             self._prepare_torch(source, torch_threads)
         elif isinstance(source, OnlineTerrainClassifier):
