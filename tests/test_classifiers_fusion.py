@@ -17,7 +17,7 @@ from classifiers.models.fusion import (
     Fusion2025,
     masked_label_accuracy,
 )
-from classifiers.models.fusion_blocks import FusionNet, TimeTunnels
+from classifiers.models.fusion_blocks import BRANCHES, FusionNet, TimeTunnels
 from classifiers.models.resnet import count_parameters, resnet18, resnet34
 
 
@@ -248,3 +248,100 @@ def test_cnn1d_defaults_to_imu_channels():
     assert m.required_channels(ALL) == ["acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z"]
     with pytest.raises(ValueError, match="gyro_x"):
         m.required_channels(["acc_x", "acc_y", "acc_z"])
+
+
+# -- eval fast path (EvalPlan) ------------------------------------------------------------------
+def _random_eval_net(n_samples: int, branches, seed: int = 0, **kw) -> FusionNet:
+    """A FusionNet with random weights and random BatchNorm statistics, in eval mode."""
+    torch.manual_seed(seed)
+    net = FusionNet(18, n_samples, 4, 6, branches, **kw)
+    with torch.no_grad():
+        for m in net.modules():
+            if isinstance(m, torch.nn.modules.batchnorm._BatchNorm):
+                m.running_mean.uniform_(-1, 1)
+                m.running_var.uniform_(0.5, 2)
+                m.weight.uniform_(0.5, 1.5)
+                m.bias.uniform_(-0.5, 0.5)
+    return net.eval()
+
+
+def _assert_fast_equals_eval(net: FusionNet, n_samples: int, n: int = 3) -> None:
+    x, cmd = torch.rand(n, n_samples, 18) * 1.2 - 0.1, torch.rand(n, 6)
+    with torch.no_grad():
+        ref = net(x, cmd)
+    fast = net.fast_forward(x, cmd)
+    one = torch.cat([net.fast_forward(x[i : i + 1], cmd[i : i + 1]) for i in range(n)])
+    assert fast.shape == ref.shape == (n, 4)
+    torch.testing.assert_close(fast, ref, atol=1e-5, rtol=1e-5)
+    torch.testing.assert_close(one, ref, atol=1e-5, rtol=1e-5)
+
+
+ALL_BRANCHES = [b for r in (1, 2, 3) for b in itertools.combinations(BRANCHES, r)]
+
+
+@pytest.mark.parametrize("branches", ALL_BRANCHES)
+@pytest.mark.parametrize("n_samples", [25, 40])  # 40: the tunnels' linear adapter is on
+def test_fast_eval_path_equals_module_eval_forward(branches, n_samples):
+    net = _random_eval_net(n_samples, branches, backbone="small")
+    _assert_fast_equals_eval(net, n_samples)
+
+
+@pytest.mark.parametrize("kw", [
+    {"backbone": "resnet18"},
+    {"backbone": "small", "heatmap_size": (20, 24)},
+    {"backbone": "small", "tunnel_width": 3, "tunnel_features": 16, "head_hidden": 32,
+     "label_hidden": 8, "command_hidden": 4},
+])
+@pytest.mark.parametrize("n_samples", [25, 10])
+def test_fast_eval_path_other_configurations(kw, n_samples):
+    net = _random_eval_net(n_samples, BRANCHES, **kw)
+    _assert_fast_equals_eval(net, n_samples)
+
+
+def test_fast_eval_plan_follows_weight_changes_and_train_mode():
+    net = _random_eval_net(25, BRANCHES, backbone="small")
+    x, cmd = torch.rand(2, 25, 18), torch.rand(2, 6)
+    before = net.fast_forward(x, cmd)
+    plan = net._plan
+    assert net.fast_forward(x, cmd) is not None and net._plan is plan  # cached
+    with torch.no_grad():  # an in-place change (as an optimiser step) invalidates the plan
+        net.time.reduce[0].weight.mul_(1.5)
+        net.trunk[1].running_mean.add_(0.3)
+    after = net.fast_forward(x, cmd)
+    assert net._plan is not plan and not torch.allclose(before, after)
+    with torch.no_grad():
+        torch.testing.assert_close(after, net(x, cmd), atol=1e-5, rtol=1e-5)
+    net.train()  # mode changes drop the plan; the fast path is eval maths in any mode
+    assert net._plan is None
+    fast_in_train = net.fast_forward(x, cmd)
+    net.eval()
+    with torch.no_grad():
+        torch.testing.assert_close(fast_in_train, net(x, cmd), atol=1e-5, rtol=1e-5)
+    state = {k: v.clone() for k, v in net.state_dict().items()}
+    other = _random_eval_net(25, BRANCHES, seed=1, backbone="small")
+    other.fast_forward(x, cmd)
+    other.load_state_dict(state)  # load_state_dict copies in place: the plan is rebuilt
+    torch.testing.assert_close(other.fast_forward(x, cmd), net.fast_forward(x, cmd))
+
+
+def test_fitted_fusion_predicts_through_the_fast_path_like_the_module():
+    X, Y = separable(40)
+    m = Fusion2025(channels=ALL, **TINY).fit(X, Y)
+    p = m.predict_proba(X[:5])
+    Xs = X[:5][:, :, m.channel_index_]
+    with torch.no_grad():
+        ref = torch.sigmoid(m.module_.eval()(*m._inputs(Xs))).double().numpy()
+    np.testing.assert_allclose(p, ref, atol=1e-6)
+    single = np.concatenate([m.predict_proba(X[i : i + 1]) for i in range(5)])
+    np.testing.assert_allclose(single, p, atol=1e-6)
+
+
+def test_default_hop_is_the_papers_stride():
+    from classifiers.online import OnlineClassifier
+
+    X, Y = separable(30)
+    m = Fusion2025(channels=ALL, **{**TINY, "epochs": 1}).fit(X, Y)
+    assert Fusion2025.default_hop_s == 0.1
+    online = OnlineClassifier(m, 400.0, ALL)
+    assert online.hop == 5 and online.hop_s == 0.1  # 5 samples at 50 Hz
+    assert OnlineClassifier(m, 400.0, ALL, hop_s=0.04).hop == 2  # a given hop_s wins

@@ -57,11 +57,13 @@ def torch_threads(n_threads: int | None) -> Iterator[None]:
     if n_threads is not None:
         if n_threads < 1:
             raise ValueError(f"n_threads must be None or >= 1, got {n_threads}")
-        torch.set_num_threads(n_threads)
+        if n_threads != old:
+            torch.set_num_threads(n_threads)
     try:
         yield
     finally:
-        torch.set_num_threads(old)
+        if torch.get_num_threads() != old:
+            torch.set_num_threads(old)
 
 
 @contextlib.contextmanager
@@ -196,14 +198,19 @@ class TorchWindowClassifier(WindowClassifier):
             )
         self.n_parameters_ = sum(p.numel() for p in self.module_.parameters())
 
-    @torch.no_grad()
     def _predict_proba(self, X: np.ndarray) -> np.ndarray:
-        self.module_.eval()
+        """Eval-mode probabilities in chunks of 1024 windows. A module with a ``fast_forward``
+        (an eval-only path for the same maths, e.g. ``FusionNet``) is run through it, and is
+        not switched to eval mode since that path ignores the mode; others are put in eval."""
+        fast = getattr(self.module_, "fast_forward", None)
+        if fast is None:
+            self.module_.eval()
         inputs = self._inputs(X)
         outs = []
-        with torch_threads(self.n_threads):
+        with torch_threads(self.n_threads), torch.inference_mode():
+            forward = self.module_ if fast is None else fast
             for start in range(0, X.shape[0], 1024):
-                logits = self.module_(*[t[start : start + 1024] for t in inputs])
+                logits = forward(*[t[start : start + 1024] for t in inputs])
                 outs.append(torch.sigmoid(logits) if self.multilabel
                             else torch.softmax(logits, 1))
         return torch.cat(outs).double().numpy() if outs else np.zeros((0, len(self.classes_)))

@@ -19,7 +19,7 @@ import torch
 from torch import nn
 
 from classifiers.base import LABEL_NAMES, register, require
-from classifiers.features.heatmap import MinMaxBounds, apply_minmax, fit_minmax
+from classifiers.features.heatmap import MinMaxBounds, fit_minmax
 from classifiers.models.deep import LABEL_UPDATES, TorchWindowClassifier
 from classifiers.models.fusion_blocks import BACKBONES, BRANCHES, FusionNet
 
@@ -176,8 +176,17 @@ class Fusion2025(TorchWindowClassifier):
         self.lo_, self.hi_ = b.lo, b.hi
 
     def _inputs(self, X: np.ndarray) -> list[torch.Tensor]:
-        n_s = len(self._resolve(self.used_channels_)[0])
-        Z = apply_minmax(X, MinMaxBounds(self.lo_, self.hi_))
+        # (lo_, hi_, used_channels_) -> (lo, span, sensor count), cached: this runs per window
+        key = (self.lo_, self.hi_, self.used_channels_)
+        cache = getattr(self, "_inputs_cache", None)
+        if cache is None or any(a is not b for a, b in zip(cache[0], key, strict=True)):
+            b = MinMaxBounds(self.lo_, self.hi_)
+            cache = self._inputs_cache = (key, b.lo, b.span, len(self._resolve(key[2])[0]))
+        _, lo, span, n_s = cache
+        X = np.asarray(X, dtype=np.float64)
+        if X.shape[-1] != lo.shape[0]:
+            raise ValueError(f"X has {X.shape[-1]} channels, bounds have {lo.shape[0]}")
+        Z = (X - lo) / span  # = apply_minmax(X, bounds)
         x = torch.as_tensor(Z[:, :, :n_s], dtype=torch.float32)
         cmd = torch.as_tensor(Z[:, :, n_s:].mean(axis=1), dtype=torch.float32)
         return [x, cmd]

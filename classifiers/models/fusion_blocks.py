@@ -5,19 +5,27 @@ as *grouped* convolutions (``groups = n_tunnels``), which is the same maths as 1
 modules (no weight is shared between groups, BatchNorm channels are per tunnel) but one kernel
 call per layer instead of 18: it is what keeps single-window CPU inference in the millisecond
 range.
+
+``FusionNet.fast_forward`` is an eval-only path for the same maths (see ``EvalPlan``): BatchNorm
+folded into the preceding layers, the tunnels, the MLPs and the heads as compiled kernels
+(``fusion_kernels``) with no per-layer call overhead. Training uses the modules.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from operator import attrgetter
 
+import numpy as np
 import torch
 from torch import nn
 
+from classifiers.models import fusion_kernels as fk
 from classifiers.models.resnet import resnet18, resnet34
 
 BRANCHES = ("time", "heatmap", "command")
 BACKBONES = ("resnet18", "resnet34", "small")
+_VERSION = attrgetter("_version")
 
 
 def _conv_bn_relu(cin: int, cout: int, k: int, stride: int = 1, groups: int = 1) -> nn.Sequential:
@@ -151,6 +159,7 @@ class FusionNet(nn.Module):
         )
 
     def forward(self, x: torch.Tensor, cmd: torch.Tensor) -> torch.Tensor:
+        """The reference forward (training and eval); ``fast_forward`` is the eval shortcut."""
         feats = []
         if self.time is not None:
             feats.append(self.time(x))
@@ -160,3 +169,200 @@ class FusionNet(nn.Module):
             feats.append(self.command(cmd))
         z = self.trunk(torch.cat(feats, dim=1))
         return torch.cat([head(z) for head in self.heads], dim=1)
+
+    # -- eval-only fast path ---------------------------------------------------------------------
+    _plan: EvalPlan | None = None
+
+    def train(self, mode: bool = True) -> FusionNet:
+        self._plan = None
+        return super().train(mode)
+
+    def _apply(self, *args, **kwargs):  # .to(), .float(), .cpu(), ... replace the tensors
+        self._plan = None
+        return super()._apply(*args, **kwargs)
+
+    def __getstate__(self) -> dict:  # pickle / deepcopy: the plan is rebuilt on demand
+        state = self.__dict__.copy()
+        state.pop("_plan", None)
+        return state
+
+    def invalidate_plan(self) -> None:
+        """Drop the cached ``EvalPlan`` (needed only after replacing a Parameter object)."""
+        self._plan = None
+
+    def fast_forward(self, x: torch.Tensor, cmd: torch.Tensor) -> torch.Tensor:
+        """``forward`` in eval mode (running BatchNorm statistics, no dropout), whatever the
+        module's mode, through a cached ``EvalPlan``; equal to it up to float32 rounding.
+        Runs under ``torch.inference_mode`` (no autograd).
+
+        The plan is rebuilt when a parameter or buffer changed in place (optimiser step,
+        ``load_state_dict``), after ``train()``/``eval()`` and after ``.to()``."""
+        if not torch.is_inference_mode_enabled():
+            with torch.inference_mode():
+                return self.fast_forward(x, cmd)
+        plan = self._plan
+        if plan is None or not plan.current():
+            plan = self._plan = EvalPlan(self)
+        return plan(x, cmd)
+
+
+def _fold_bn(weight: torch.Tensor, bias: torch.Tensor | None,
+             bn: nn.modules.batchnorm._BatchNorm) -> tuple[torch.Tensor, torch.Tensor]:
+    """(weight, bias) of a layer followed by eval-mode ``bn``, as one layer (dim 0 = outputs)."""
+    if bn.running_mean is None or bn.running_var is None:
+        raise ValueError("cannot fold a BatchNorm without running statistics")
+    scale = torch.rsqrt(bn.running_var + bn.eps)
+    shift = -bn.running_mean * scale
+    if bn.affine:
+        scale, shift = scale * bn.weight, shift * bn.weight + bn.bias
+    w = weight * scale.view(-1, *([1] * (weight.dim() - 1)))
+    b = shift if bias is None else bias * scale + shift
+    return w, b
+
+
+def _conv_fold(block: nn.Sequential) -> tuple[torch.Tensor, torch.Tensor]:
+    """Folded (weight [groups * out, in, k], bias) of a ``_conv_bn_relu`` block."""
+    conv, bn = block[0], block[1]
+    return _fold_bn(conv.weight, conv.bias, bn)
+
+
+def _np(t: torch.Tensor) -> np.ndarray:
+    return np.ascontiguousarray(t.detach().cpu().numpy(), dtype=np.float32)
+
+
+class EvalPlan:
+    """``FusionNet``'s eval forward as compiled kernels (fusion_kernels.py), same maths.
+
+    Built from the net's current weights: every BatchNorm folded into the layer before it
+    (running statistics: eval mode), weights re-laid as the kernels read them (taps and inputs
+    before outputs), the trunk's time columns permuted to the kernels' (tunnel, time, channel)
+    feature order, the label heads stacked. Dropout is the identity. The time tunnels, the
+    command MLP, the trunk and the heads run as numba kernels window by window; the
+    ``SmallHeatmapNet`` runs its folded convolutions in torch (faster than a kernel at these
+    sizes) and a ResNet heatmap backbone its own eval forward. Only the summation order differs
+    from the modules (float32 rounding).
+    """
+
+    def __init__(self, net: FusionNet):
+        # what the plan is built from; num_batches_tracked does not enter the eval maths
+        self._tensors = [*net.parameters(), *(b for n, b in net.named_buffers()
+                                              if not n.endswith("num_batches_tracked"))]
+        self._version = sum(map(_VERSION, self._tensors))
+        with torch.no_grad():
+            self._build(net)
+
+    def current(self) -> bool:
+        """True while no tensor the plan was built from changed in place (version counters
+        only grow, so an unchanged sum means unchanged tensors)."""
+        return sum(map(_VERSION, self._tensors)) == self._version
+
+    def _build(self, net: FusionNet) -> None:
+        trunk_lin, trunk_bn = net.trunk[0], net.trunk[1]
+        w_trunk, b_trunk = _fold_bn(trunk_lin.weight, trunk_lin.bias, trunk_bn)
+        parts: list[torch.Tensor] = []  # trunk weight columns, per branch, in plan order
+        col = 0
+        self.time: tuple | None = None
+        self.adjust: tuple | None = None
+        if net.time is not None:
+            tt = net.time
+            g, w = tt.n, tt.w
+            ws, bs = _conv_fold(tt.stem)  # [g 2w, 1, 3]
+            ws = ws.view(g, 2 * w, 3).permute(0, 2, 1)  # [g, tap, out]
+            # 1x1 convs: [g w, 2w, 1] -> [g, in, out]
+            (w3a, b3a), (w5a, b5a), (w1, b1), (wpp, bpp) = (
+                _conv_fold(m) for m in (tt.b3[0], tt.b5[0], tt.b1, tt.bp[1]))
+            wh = torch.cat([m.view(g, w, 2 * w).transpose(1, 2) for m in (w3a, w5a, w1)], 2)
+            bh = torch.cat([m.view(g, w) for m in (b3a, b5a, b1)], 1)
+            (w3, b3), (w5, b5) = _conv_fold(tt.b3[1]), _conv_fold(tt.b5[1])
+            w3 = w3.view(g, w, w, 3).permute(0, 3, 2, 1)  # [g, tap, in, out]
+            w5 = w5.view(g, w, w, 5).permute(0, 3, 2, 1)
+            wr, br = _conv_fold(tt.reduce)  # inputs in module order [b1, b3, b5, bp]
+            wr = wr.view(g, 4 * w, 4 * w, 3).permute(0, 3, 2, 1)  # [g, tap, in, out]
+            wrq = wr[:, :, w:3 * w]  # inputs q = [b3, b5]
+            wra = torch.cat([wr[:, :, :w], wr[:, :, 3 * w:]], 2)  # inputs [b1, bp]
+            self.time = tuple(_np(t) for t in (
+                ws, bs.view(g, 2 * w), wh, bh, wpp.view(g, w, 2 * w).transpose(1, 2),
+                bpp.view(g, w), w3, b3.view(g, w), w5, b5.view(g, w), wrq, wra,
+                br.view(g, 4 * w)))
+            t_out, n_feat = tt.flat // (4 * w), tt.out_features
+            self.n_tunnel_feat = g * tt.flat
+            wt = w_trunk[:, col:col + n_feat]
+            if tt.adjust is not None:
+                # module features per tunnel: channel-major [4w, t]; plan: time-major [t, 4w]
+                wa = tt.adjust.weight.view(g, -1, 4 * w, t_out)  # [g, out, c, t]
+                self.adjust = (_np(wa.permute(0, 3, 2, 1).reshape(g, tt.flat, -1)),
+                               _np(tt.adjust.bias.view(g, -1)), g, tt.flat)
+                parts.append(wt)
+            else:
+                parts.append(wt.reshape(-1, g, 4 * w, t_out).transpose(2, 3).reshape(
+                    -1, n_feat))
+            col += n_feat
+        self.heat_net: nn.Module | None = None
+        self.heat_small: list[tuple[torch.Tensor, torch.Tensor, int]] | None = None
+        self.heat_size = None
+        self.heat_col = col
+        if net.heatmap is not None:
+            hb = net.heatmap
+            self.heat_size = hb.size
+            if isinstance(hb.net, SmallHeatmapNet):
+                body = list(hb.net.body)
+                self.heat_small = []
+                for i in range(0, len(body) - 2, 3):
+                    conv = body[i]
+                    wc, bc = _fold_bn(conv.weight, conv.bias, body[i + 1])
+                    self.heat_small.append((wc.contiguous(), bc.contiguous(),
+                                            int(conv.stride[0])))
+            else:
+                self.heat_net = hb.net
+            parts.append(w_trunk[:, col:col + hb.out_features])
+            col += hb.out_features
+        self.command: tuple | None = None
+        self.cmd_col = col
+        if net.command is not None:
+            c = net.command
+            self.command = (_np(c[0].weight.t()), _np(c[0].bias), _np(c[2].weight.t()),
+                            _np(c[2].bias))
+            parts.append(w_trunk[:, col:])
+            col += c[2].out_features
+        self.n_in = col
+        self.wt_trunk = _np(torch.cat(parts, 1).t())  # [n_in, hidden]
+        self.b_trunk = _np(b_trunk)
+        heads = list(net.heads)
+        self.wt_h1 = _np(torch.cat([h[0].weight for h in heads], 0).t())  # [hidden, n lh]
+        self.b_h1 = _np(torch.cat([h[0].bias for h in heads], 0))
+        self.w_h2 = _np(torch.cat([h[2].weight for h in heads], 0))  # [n, lh]
+        self.b_h2 = _np(torch.cat([h[2].bias for h in heads], 0))
+
+    def __call__(self, x: torch.Tensor, cmd: torch.Tensor) -> torch.Tensor:
+        """Logits ``[B, labels]`` of ``x [B, T, sensors]`` and ``cmd [B, n_cmd]``."""
+        xn = np.ascontiguousarray(x.detach().numpy(), dtype=np.float32)
+        n_b = xn.shape[0]
+        z = np.empty((n_b, self.n_in), np.float32)
+        if self.time is not None:
+            if self.adjust is None:
+                fk.time_tunnels(xn, *self.time, z, 0)
+            else:
+                wa, ba, g, flat = self.adjust
+                tmp = np.empty((n_b, self.n_tunnel_feat), np.float32)
+                fk.time_tunnels(xn, *self.time, tmp, 0)
+                fk.grouped_linear(tmp.reshape(n_b, g, flat), wa, ba, z, 0)
+        if self.heat_net is not None or self.heat_small is not None:
+            img = x.clamp(0.0, 1.0).transpose(1, 2).unsqueeze(1)  # as HeatmapBranch
+            if self.heat_size is not None:
+                img = nn.functional.interpolate(img, size=self.heat_size, mode="bilinear",
+                                                align_corners=False)
+            if self.heat_small is None:
+                feat = self.heat_net(img)
+            else:
+                for wc, bc, stride in self.heat_small:
+                    img = nn.functional.conv2d(img, wc, bc, stride, 1).relu_()
+                feat = img.mean((2, 3))
+            z[:, self.heat_col:self.cmd_col] = feat.numpy()
+        if self.command is not None:
+            w1, b1, w2, b2 = self.command
+            c = np.ascontiguousarray(cmd.detach().numpy(), dtype=np.float32)
+            hid = np.empty((n_b, w1.shape[1]), np.float32)
+            fk.dense_relu(c, w1, b1, hid, 0)
+            fk.dense_relu(hid, w2, b2, z, self.cmd_col)
+        return torch.from_numpy(fk.trunk_heads(z, self.wt_trunk, self.b_trunk, self.wt_h1,
+                                               self.b_h1, self.w_h2, self.b_h2))
