@@ -174,6 +174,7 @@ def run(out: Path, seed: int = 0, mode: str = "full", log=print) -> Report:
             if label == COMBOS[6][0] and W == cfg["windows"][0]:
                 m = models["tdf", "L and H"]
                 t4 = (m.predict(w.X[~train]), w.y[~train])
+                shift = _speed_shift(m, w, spd, np.array([run_sess[g] for g in w.groups]))
             log(f"    {label}: validation L+H TDF {pct(t3[label, 'L and H', W][1]):.1f} %")
 
     rep = Report("sarcevic2023", "Sarcevic et al. (2023) reproduced in simulation",
@@ -225,6 +226,11 @@ def run(out: Path, seed: int = 0, mode: str = "full", log=print) -> Report:
                   ["window s", "sensor", "train", "test", "TDF val paper", "TDF val ours",
                    "TDF test paper", "TDF test ours", "FDF val paper", "FDF val ours",
                    "FDF test paper", "FDF test ours"], rows)
+    rep.add_table(f"Why cross-speed testing holds or fails: feature shifts, all sensors, TDF, "
+                  f"{wins[0]} s (standardised features; distances between mean vectors)",
+                  ["class", "L -> H shift", "session spread", "to nearest other class",
+                   "shift / nearest class"],
+                  [[c, *(round(v, 2) for v in shift[c])] for c in CLASSES])
     rep.findings = _findings(t3, cross, fig5, combos, wins, t4)
     rep.notes.append("Paper 'Training' = accuracy on the 4 training sessions (the MLP's own "
                      "70/30 split inside them), 'Validation' = the 3 unseen sessions.")
@@ -233,6 +239,25 @@ def run(out: Path, seed: int = 0, mode: str = "full", log=print) -> Report:
                          "rover was used at 86 % / 100 % of its full speed.")
     rep.config["wall_s"] = round(time.perf_counter() - t0, 1)
     return rep
+
+
+def _speed_shift(model, w, spd: np.ndarray, sess: np.ndarray) -> dict[str, tuple]:
+    """Per class, in the fitted model's standardised feature space: the distance between the
+    mean feature vectors at L and at H, the mean distance of a session's mean from its speed's
+    mean (session-to-session spread), the distance to the nearest other class's mean, and the
+    ratio shift / nearest class. A cross-speed drop needs shifts comparable to class gaps."""
+    Z = (model.extract(w.X) - model.mean_) / model.scale_
+    mean = {c: Z[w.y == c].mean(axis=0) for c in CLASSES}
+    out = {}
+    for c in CLASSES:
+        m = w.y == c
+        by_speed = {s: Z[m & (spd == s)].mean(axis=0) for s in ("L", "H")}
+        spread = [np.linalg.norm(Z[m & (spd == s) & (sess == k)].mean(axis=0) - by_speed[s])
+                  for s in ("L", "H") for k in np.unique(sess[m & (spd == s)])]
+        shift = float(np.linalg.norm(by_speed["H"] - by_speed["L"]))
+        gap = min(float(np.linalg.norm(mean[c] - mean[o])) for o in CLASSES if o != c)
+        out[c] = (shift, float(np.mean(spread)), gap, shift / gap)
+    return out
 
 
 def _findings(t3, cross, fig5, combos, wins, t4) -> list[Finding]:
