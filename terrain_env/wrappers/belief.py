@@ -198,7 +198,7 @@ class TerrainBelief(gym.Wrapper):
             self._has_belief = truth is not None
         elif self.mode == "classifier" and sensors is not None:
             s = sensors if self._cols is None else sensors[:, self._cols]
-            if self._torch:
+            if self._torch:  # any torch model: no autograd graph in the loop
                 import torch
 
                 with torch.no_grad():
@@ -216,12 +216,11 @@ class TerrainBelief(gym.Wrapper):
     def _correct(self, info: dict) -> float | bool | None:
         if not self._has_belief or self.mode in ("none", "uniform"):
             return None
-        if self.multilabel:
-            lab = np.asarray(info["terrain_labels"], np.float32)
-            keep = ~np.isnan(lab)
-            if not keep.any():
-                return None
-            return float(np.mean((self.belief[keep] >= 0.5) == (lab[keep] > 0.5)))
+        if self.multilabel:  # plain floats: 4 labels, numpy's per-call cost dominated
+            hits = [(b >= 0.5) == (t > 0.5) for b, t in
+                    zip(self.belief.tolist(), np.asarray(info["terrain_labels"]).tolist(),
+                        strict=True) if t == t]  # t == t: not NaN (masked)
+            return sum(hits) / len(hits) if hits else None
         true = info.get("terrain")
         if true is None:
             return None
