@@ -17,7 +17,7 @@ register(
 register(
     id="terrain_env/Quadruped-v0",
     entry_point="terrain_env.envs.factory:make_quadruped",
-    # 120 s: a preset course is crossed at the commanded speeds (a 30 s limit stopped halfway
-    # along fusion2025, so the conditions of its second half never counted)
-    max_episode_steps=6000,
+    # 30 s, a fixed horizon: the velocity task pays per second, so an episode that ended at the
+    # course's end would pay a slow robot more; presets are long enough not to be finished
+    max_episode_steps=1500,
 )

@@ -33,10 +33,12 @@ PRESETS: dict[str, dict] = {
     "slope": {"kind": "stripes", "materials": ["slope"], "length_m": 6.0},
     "uneven": {"kind": "stripes", "materials": ["uneven_bricks"], "length_m": 6.0},
     "soft": {"kind": "stripes", "materials": ["grass", "carpet"], "length_m": 4.0},
+    # paper 002's five conditions, each material twice in 3 m stripes (48 m): a 30 s episode
+    # meets most of them and does not reach the end (the velocity task pays per second)
     "fusion2025": {"kind": "stripes", "materials": ["concrete", "snow", "slope",
                                                      "uneven_bricks", "grass", "carpet",
-                                                     "synthetic_track", "sand"],
-                   "length_m": 4.0},
+                                                     "synthetic_track", "sand"] * 2,
+                   "length_m": 3.0},
 }
 
 _DEFAULTS = {
