@@ -6,6 +6,9 @@
   blocks of 1, 8 (a 400 Hz stream read by a 50 Hz controller) and 400 samples; also the whole
   ``OnlineClassifier.update`` (features + MLP at every 0.05 s hop).
 * bai2019: one 1 s, 100 Hz, 3-axis window through ``predict_proba`` (target < 100 us).
+* fusion2025: one 0.5 s, 50 Hz window of 24 channels (acc, gyro, foot velocities, command)
+  through ``predict_proba``, with the small heatmap backbone and with the default ResNet-18
+  (untrained weights: the time does not depend on them).
 """
 
 from __future__ import annotations
@@ -97,9 +100,32 @@ def bench_bai(repeats: int = 2000) -> dict:
             "bai2019_predict_proba_us_per_window_batch100": 1e6 * batch}
 
 
+def bench_fusion(repeats: int = 200) -> dict:
+    from classifiers.models.fusion import Fusion2025
+
+    chans = (*IMU, *(f"foot_vel_{leg}_{a}" for leg in ("FL", "FR", "RL", "RR") for a in "xyz"),
+             "cmd_vx", "cmd_vy", "cmd_vz", "cmd_wx", "cmd_wy", "cmd_wz")
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(16, 25, len(chans)))
+    Y = rng.integers(0, 2, size=(16, 4)).astype(float)
+    out = {}
+    for backbone in ("small", "resnet18"):
+        clf = Fusion2025(channels=chans, heatmap_backbone=backbone, epochs=1, n_threads=1)
+        clf.fit(X, Y)
+        one = X[:1]
+        clf.predict_proba(one)  # compile / build the eval plan
+        t = []
+        for _ in range(repeats if backbone == "small" else repeats // 10):
+            t0 = time.perf_counter()
+            clf.predict_proba(one)
+            t.append(time.perf_counter() - t0)
+        out[f"fusion2025_{backbone}_predict_proba_ms_per_window"] = 1e3 * float(np.median(t))
+    return out
+
+
 def main() -> None:
     results = {"cpu": cpu_model(), "threads": 1, "numpy": np.__version__,
-               **bench_sarcevic(), **bench_bai()}
+               **bench_sarcevic(), **bench_bai(), **bench_fusion()}
     print(json.dumps(results, indent=1))
 
 
