@@ -84,7 +84,7 @@ class SensorNoise:
         self.count = 0
         self._last = np.zeros(len(specs))
         self._white_draws = self._walk_draws = np.zeros((0, 0), np.float32)
-        self._pool_pos = 0
+        self._draw_pos = 0
 
     def reset(self, rng: np.random.Generator) -> None:
         """New episode: new generator, new initial biases."""
@@ -93,7 +93,7 @@ class SensorNoise:
         self.count = 0
         self._last = np.zeros_like(self.bias)
         self._white_draws = self._walk_draws = np.zeros((0, 0), np.float32)
-        self._pool_pos = 0
+        self._draw_pos = 0
 
     def _refill(self, n: int) -> None:
         """Draw the standard normals of the white noise and the bias walk ahead, for
@@ -104,19 +104,19 @@ class SensorNoise:
                                                      dtype=np.float32)
         self._walk_draws = self.rng.standard_normal((size, len(self._walk_cols)),
                                                     dtype=np.float32)
-        self._pool_pos = 0
+        self._draw_pos = 0
 
     def apply(self, block: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Noisy float32 copy of ``block`` (float64 ``[n, channels]``), into ``out`` if given."""
         n = block.shape[0]
-        if self._pool_pos + n > len(self._white_draws):
+        if self._draw_pos + n > len(self._white_draws):
             self._refill(n)
         if out is None:
             out = np.empty(block.shape, np.float32)
-        apply_noise(block, self._white_draws, self._walk_draws, self._pool_pos,
+        apply_noise(block, self._white_draws, self._walk_draws, self._draw_pos,
                     self._white_cols, self.white, self._walk_cols, self.walk, self.bias,
                     self._inv_step, self._step, self.limit, self.hold, self._last, self.count,
                     out)
-        self._pool_pos += n
+        self._draw_pos += n
         self.count += n
         return out
