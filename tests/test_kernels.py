@@ -135,3 +135,11 @@ def test_fft_features_match_numpy_definition() -> None:
     lo, span = mag.min(axis=1, keepdims=True), np.ptp(mag, axis=1, keepdims=True)
     ref = ((mag - lo) / np.where(span > 0, span, 1.0)).transpose(0, 2, 1).reshape(6, -1)
     np.testing.assert_allclose(fft_features(X, 64), ref, rtol=1e-12, atol=1e-12)
+
+
+def test_rolling_resistance_opposes_rotation_and_is_zero_off_the_map() -> None:
+    qvel, qfrc = np.array([5.0, -5.0, 0.0, 5.0]), np.zeros(4)
+    rk.rolling_resistance(np.array([0, 1, 1, -1]), np.array([0.01, 0.03]), 2.0, qvel,
+                          np.arange(4), qfrc)
+    np.testing.assert_allclose(qfrc[:3], [-0.02 * np.tanh(10), 0.06 * np.tanh(10), 0.0])
+    assert qfrc[3] == 0.0

@@ -14,10 +14,11 @@ from numba import njit
 
 @njit(cache=True)
 def rolling_resistance(ids, table, k, qvel, dofs, qfrc):
-    """Torque opposing each wheel's rotation: roll coefficient of its material x ``k``."""
+    """Torque opposing each wheel's rotation: roll coefficient of its material x ``k``
+    (none for a wheel off the map, id -1)."""
     for w in range(dofs.shape[0]):
         i = ids[w]
-        qfrc[dofs[w]] = -table[i] * k * math.tanh(2.0 * qvel[dofs[w]])
+        qfrc[dofs[w]] = -table[i] * k * math.tanh(2.0 * qvel[dofs[w]]) if i >= 0 else 0.0
 
 
 @njit(cache=True)
