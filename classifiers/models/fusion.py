@@ -20,7 +20,7 @@ from torch import nn
 
 from classifiers.base import LABEL_NAMES, register, require
 from classifiers.features.heatmap import MinMaxBounds, fit_minmax
-from classifiers.models.deep import LABEL_UPDATES, TorchWindowClassifier
+from classifiers.models.deep import LABEL_UPDATES, TorchWindowClassifier, torch_threads
 from classifiers.models.fusion_blocks import BACKBONES, BRANCHES, FusionNet
 
 IMU = ("acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z")
@@ -175,7 +175,24 @@ class Fusion2025(TorchWindowClassifier):
         b = fit_minmax(X)
         self.lo_, self.hi_ = b.lo, b.hi
 
+    def _predict_proba(self, X: np.ndarray) -> np.ndarray:
+        """Label probabilities through ``FusionNet.fast_forward_numpy`` (no tensors for the
+        inputs and outputs: one window per control step in the loop), in chunks of 1024."""
+        xn, cn = self._arrays(X)
+        out = np.empty((len(xn), len(self.classes_)))
+        with torch_threads(self.n_threads):
+            for start in range(0, len(xn), 1024):
+                logits = self.module_.fast_forward_numpy(xn[start:start + 1024],
+                                                         cn[start:start + 1024])
+                out[start:start + len(logits)] = 1.0 / (1.0 + np.exp(-logits.astype(np.float64)))
+        return out
+
     def _inputs(self, X: np.ndarray) -> list[torch.Tensor]:
+        return [torch.from_numpy(a) for a in self._arrays(X)]
+
+    def _arrays(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Min-max normalised sensor windows ``[n, T, sensors]`` and window-mean commands
+        ``[n, n_cmd]``, float32 (the network's two inputs)."""
         # (lo_, hi_, used_channels_) -> (lo, span, sensor count), cached: this runs per window
         key = (self.lo_, self.hi_, self.used_channels_)
         cache = getattr(self, "_inputs_cache", None)
@@ -187,9 +204,9 @@ class Fusion2025(TorchWindowClassifier):
         if X.shape[-1] != lo.shape[0]:
             raise ValueError(f"X has {X.shape[-1]} channels, bounds have {lo.shape[0]}")
         Z = (X - lo) / span  # = apply_minmax(X, bounds)
-        x = torch.as_tensor(Z[:, :, :n_s], dtype=torch.float32)
-        cmd = torch.as_tensor(Z[:, :, n_s:].mean(axis=1), dtype=torch.float32)
-        return [x, cmd]
+        x = np.ascontiguousarray(Z[:, :, :n_s], dtype=np.float32)
+        cmd = np.ascontiguousarray(Z[:, :, n_s:].mean(axis=1), dtype=np.float32)
+        return x, cmd
 
     def _build_module(self, n_channels: int, n_samples: int, n_outputs: int) -> nn.Module:
         self._check_params()

@@ -190,6 +190,15 @@ class FusionNet(nn.Module):
         """Drop the cached ``EvalPlan`` (needed only after replacing a Parameter object)."""
         self._plan = None
 
+    def fast_forward_numpy(self, x: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+        """``fast_forward`` on float32 arrays, without building tensors for the inputs and
+        outputs (the single-window path of the belief in the loop); the same plan and maths."""
+        plan = self._plan
+        if plan is None or not plan.current():
+            with torch.inference_mode():
+                plan = self._plan = EvalPlan(self)
+        return plan.run(x, cmd)
+
     def fast_forward(self, x: torch.Tensor, cmd: torch.Tensor) -> torch.Tensor:
         """``forward`` in eval mode (running BatchNorm statistics, no dropout), whatever the
         module's mode, through a cached ``EvalPlan``; equal to it up to float32 rounding.
@@ -335,7 +344,11 @@ class EvalPlan:
 
     def __call__(self, x: torch.Tensor, cmd: torch.Tensor) -> torch.Tensor:
         """Logits ``[B, labels]`` of ``x [B, T, sensors]`` and ``cmd [B, n_cmd]``."""
-        xn = np.ascontiguousarray(x.detach().numpy(), dtype=np.float32)
+        return torch.from_numpy(self.run(x.detach().numpy(), cmd.detach().numpy()))
+
+    def run(self, x: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+        """``__call__`` on arrays: logits ``[B, labels]`` (float32)."""
+        xn = np.ascontiguousarray(x, dtype=np.float32)
         n_b = xn.shape[0]
         z = np.empty((n_b, self.n_in), np.float32)
         if self.time is not None:
@@ -347,12 +360,14 @@ class EvalPlan:
                 fk.time_tunnels(xn, *self.time, tmp, 0)
                 fk.grouped_linear(tmp.reshape(n_b, g, flat), wa, ba, z, 0)
         if self.heat_net is not None or self.heat_small is not None:
-            img = x.clamp(0.0, 1.0).transpose(1, 2).unsqueeze(1)  # as HeatmapBranch
+            # as HeatmapBranch
+            img = torch.from_numpy(xn).clamp(0.0, 1.0).transpose(1, 2).unsqueeze(1)
             if self.heat_size is not None:
                 img = nn.functional.interpolate(img, size=self.heat_size, mode="bilinear",
                                                 align_corners=False)
             if self.heat_small is None:
-                feat = self.heat_net(img)
+                with torch.inference_mode():  # a torch backbone: no autograd graph
+                    feat = self.heat_net(img)
             else:
                 for wc, bc, stride in self.heat_small:
                     img = nn.functional.conv2d(img, wc, bc, stride, 1).relu_()
@@ -360,9 +375,9 @@ class EvalPlan:
             z[:, self.heat_col:self.cmd_col] = feat.numpy()
         if self.command is not None:
             w1, b1, w2, b2 = self.command
-            c = np.ascontiguousarray(cmd.detach().numpy(), dtype=np.float32)
+            c = np.ascontiguousarray(cmd, dtype=np.float32)
             hid = np.empty((n_b, w1.shape[1]), np.float32)
             fk.dense_relu(c, w1, b1, hid, 0)
             fk.dense_relu(hid, w2, b2, z, self.cmd_col)
-        return torch.from_numpy(fk.trunk_heads(z, self.wt_trunk, self.b_trunk, self.wt_h1,
-                                               self.b_h1, self.w_h2, self.b_h2))
+        return fk.trunk_heads(z, self.wt_trunk, self.b_trunk, self.wt_h1, self.b_h1, self.w_h2,
+                              self.b_h2)
