@@ -51,9 +51,9 @@ GAIT_RANGES: dict[str, tuple[float, float]] = {
 GAIT_ACTION_FIELDS: tuple[str, ...] = tuple(GAIT_RANGES)
 
 
-_LO = np.array([lo for lo, _ in GAIT_RANGES.values()])
-_SPAN = np.array([hi - lo for lo, hi in GAIT_RANGES.values()])
-_SCALED = np.array([n in ("vx", "vy", "step_height", "body_height") for n in GAIT_RANGES])
+_LO = [lo for lo, _ in GAIT_RANGES.values()]
+_SPAN = [hi - lo for lo, hi in GAIT_RANGES.values()]
+_SCALED = [n in ("vx", "vy", "step_height", "body_height") for n in GAIT_RANGES]
 
 
 def command_from_action(action: np.ndarray, scale: float = 1.0) -> GaitCommand:
@@ -61,11 +61,13 @@ def command_from_action(action: np.ndarray, scale: float = 1.0) -> GaitCommand:
 
     ``scale`` stretches lengths and speeds for robots of another size (1 = ours).
     """
-    a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
-    v = _LO + (a + 1.0) * 0.5 * _SPAN
+    # plain floats: six values per control step, numpy's per-call cost dominated
+    v = [lo + (min(max(x, -1.0), 1.0) + 1.0) * 0.5 * span
+         for x, lo, span in zip(np.asarray(action, dtype=float).tolist(), _LO, _SPAN,
+                                strict=True)]
     if scale != 1.0:
-        v = np.where(_SCALED, v * scale, v)
-    return GaitCommand(*v.tolist())
+        v = [x * scale if sc else x for x, sc in zip(v, _SCALED, strict=True)]
+    return GaitCommand(*v)
 
 
 def action_from_command(cmd: GaitCommand, scale: float = 1.0) -> np.ndarray:
@@ -83,7 +85,7 @@ def action_from_command(cmd: GaitCommand, scale: float = 1.0) -> np.ndarray:
 
 def _quat_to_rpy(quat: np.ndarray) -> tuple[float, float, float]:
     """Roll, pitch, yaw (ZYX) of a MuJoCo quaternion (w, x, y, z)."""
-    w, x, y, z = (float(v) for v in quat)
+    w, x, y, z = quat.tolist() if isinstance(quat, np.ndarray) else (float(v) for v in quat)
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     pitch = math.asin(min(1.0, max(-1.0, 2.0 * (w * y - z * x))))
     yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
