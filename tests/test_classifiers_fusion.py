@@ -20,14 +20,7 @@ from classifiers.models.fusion import (
 from classifiers.models.fusion_blocks import BRANCHES, FusionNet, TimeTunnels
 from classifiers.models.resnet import count_parameters, resnet18, resnet34
 
-
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    """Tiny networks run far slower with several threads on a loaded CI box."""
-    old = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(old)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
 
 
 ALL = list(FUSION_CHANNELS) + list(COMMAND_CHANNELS)

@@ -14,15 +14,7 @@ SHORT = {"kind": "stripes", "materials": ["concrete", "sand", "grass"], "length_
 FAST = {"n_steps": 256, "batch_size": 128, "n_epochs": 2}
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    """Tiny networks: threads only add overhead (and fight the other xdist worker)."""
-    import torch
-
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
 
 
 @pytest.fixture(scope="module")

@@ -106,13 +106,12 @@ class SensorNoise:
                                                     dtype=np.float32)
         self._draw_pos = 0
 
-    def apply(self, block: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Noisy float32 copy of ``block`` (float64 ``[n, channels]``), into ``out`` if given."""
+    def apply(self, block: np.ndarray) -> np.ndarray:
+        """Noisy float32 copy of ``block`` (float64 ``[n, channels]``)."""
         n = block.shape[0]
         if self._draw_pos + n > len(self._white_draws):
             self._refill(n)
-        if out is None:
-            out = np.empty(block.shape, np.float32)
+        out = np.empty(block.shape, np.float32)
         apply_noise(block, self._white_draws, self._walk_draws, self._draw_pos,
                     self._white_cols, self.white, self._walk_cols, self.walk, self.bias,
                     self._inv_step, self._step, self.limit, self.hold, self._last, self.count,
