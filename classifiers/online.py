@@ -141,6 +141,11 @@ class OnlineClassifier:
         self.reset()
 
     def reset(self) -> None:
+        # a classifier may offer a faster one-window predictor bound to its current weights
+        make = getattr(self.clf, "window_predictor", None)
+        clf = self.clf
+        self._predict_one = make() if make is not None else (
+            lambda w: clf._predict_proba(w[None])[0])
         self.resampler.reset()
         if self._extractor is not None:
             self._extractor.reset()
@@ -187,7 +192,7 @@ class OnlineClassifier:
         if len(ends) == 0:
             return ends, np.zeros((0, m))
         idx = (ends - start0)[:, None] + np.arange(-self.window + 1, 1)[None]
-        proba = [self.clf._predict_proba(buf[i][None])[0] for i in idx]
+        proba = [self._predict_one(buf[i]) for i in idx]
         return ends, np.array(proba).reshape(len(ends), m)
 
 

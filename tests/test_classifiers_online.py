@@ -99,3 +99,27 @@ def test_construction_errors_are_clear():
         OnlineClassifier(classifiers.make("bai2019", channels=IMU), 400.0, STREAM)
     with pytest.raises(ValueError, match="smoothing"):
         OnlineClassifier(clf, 400.0, STREAM, smoothing=1.0)
+
+
+def test_fusion_window_predictor_in_loop_equals_offline():
+    """fusion2025's one-window predictor (taken at reset) gives predict_proba's numbers."""
+    rng = np.random.default_rng(2)
+    X = rng.normal(size=(40, 32, len(IMU)))
+    Y = (rng.random((40, 4)) > 0.5).astype(np.float32)
+    clf = classifiers.make("fusion2025", sample_rate_hz=100.0, channels=IMU, input_channels=IMU,
+                           **classifiers.get_class("fusion2025").test_params).fit(X, Y)
+    predict = clf.window_predictor()
+    np.testing.assert_array_equal(predict(X[3]), clf.predict_proba(X[3:4])[0])
+    x = stream()
+    online = OnlineClassifier(clf, 400.0, STREAM)
+    assert online.hop_s == 0.1  # the paper's stride
+    whole = run_offline(online, x)
+    np.testing.assert_array_equal(np.array([b for _, b in run_offline(online, x, chunk=7)]),
+                                  np.array([b for _, b in whole]))
+    ds = Dataset([{"sensors": x, "terrain": np.zeros(len(x), int)}], STREAM, 400.0, ("flat",))
+    w = make_windows(ds, window_s=32 / 100, hop_s=0.1, rate_hz=100.0, channels=IMU)
+    np.testing.assert_allclose(np.array([b for _, b in whole]),
+                               clf.predict_proba(w.X.astype(np.float64)), rtol=1e-5, atol=1e-6)
+    with __import__("torch").no_grad():  # weights changed: the next reset's predictor sees it
+        clf.module_.trunk[0].weight.mul_(2.0)
+    assert not np.array_equal(run_offline(online, x)[-1][1], whole[-1][1])

@@ -11,7 +11,7 @@ docs/fusion.md for the mapping to the paper and the deviations.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -20,6 +20,7 @@ from torch import nn
 
 from classifiers.base import LABEL_NAMES, register, require
 from classifiers.features.heatmap import MinMaxBounds, fit_minmax
+from classifiers.models import fusion_kernels as fk
 from classifiers.models.deep import LABEL_UPDATES, TorchWindowClassifier, torch_threads
 from classifiers.models.fusion_blocks import BACKBONES, BRANCHES, FusionNet
 
@@ -31,6 +32,10 @@ FUSION_CHANNELS: tuple[str, ...] = IMU + tuple(
 COMMAND_CHANNELS: tuple[str, ...] = ("cmd_vx", "cmd_vy", "cmd_vz", "cmd_wx", "cmd_wy", "cmd_wz")
 
 __all__ = ["Fusion2025", "FUSION_CHANNELS", "COMMAND_CHANNELS", "masked_label_accuracy"]
+
+
+def _sigmoid(logits: np.ndarray) -> np.ndarray:
+    return 1.0 / (1.0 + np.exp(-logits.astype(np.float64)))
 
 
 def masked_label_accuracy(
@@ -177,36 +182,54 @@ class Fusion2025(TorchWindowClassifier):
 
     def _predict_proba(self, X: np.ndarray) -> np.ndarray:
         """Label probabilities through ``FusionNet.fast_forward_numpy`` (no tensors for the
-        inputs and outputs: one window per control step in the loop), in chunks of 1024."""
+        inputs and outputs), in chunks of 1024 windows."""
         xn, cn = self._arrays(X)
         out = np.empty((len(xn), len(self.classes_)))
         with torch_threads(self.n_threads):
             for start in range(0, len(xn), 1024):
                 logits = self.module_.fast_forward_numpy(xn[start:start + 1024],
                                                          cn[start:start + 1024])
-                out[start:start + len(logits)] = 1.0 / (1.0 + np.exp(-logits.astype(np.float64)))
+                out[start:start + len(logits)] = _sigmoid(logits)
         return out
+
+    def window_predictor(self) -> Callable[[np.ndarray], np.ndarray]:
+        """``window [T, channels] -> probabilities``, equal to ``_predict_proba(window[None])[0]``
+        with the weights as they are now (``OnlineClassifier`` takes one at each reset): the
+        eval plan, bounds and thread count are looked up once instead of per window."""
+        plan = self.module_.eval_plan()
+        lo, span, n_s = self._bounds()
+        run, split, threads = plan.run, fk.minmax_split, self.n_threads
+
+        def predict(window: np.ndarray) -> np.ndarray:
+            x, cmd = split(np.ascontiguousarray(window[None], dtype=np.float64), lo, span, n_s)
+            if plan.uses_torch:  # a ResNet backbone or a resize: as _predict_proba
+                with torch_threads(threads):
+                    return _sigmoid(run(x, cmd))[0]
+            return _sigmoid(run(x, cmd))[0]
+
+        return predict
 
     def _inputs(self, X: np.ndarray) -> list[torch.Tensor]:
         return [torch.from_numpy(a) for a in self._arrays(X)]
 
-    def _arrays(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Min-max normalised sensor windows ``[n, T, sensors]`` and window-mean commands
-        ``[n, n_cmd]``, float32 (the network's two inputs)."""
-        # (lo_, hi_, used_channels_) -> (lo, span, sensor count), cached: this runs per window
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray, int]:
+        """(lo, span, sensor count) of the fitted normaliser, cached: this runs per window."""
         key = (self.lo_, self.hi_, self.used_channels_)
         cache = getattr(self, "_inputs_cache", None)
         if cache is None or any(a is not b for a, b in zip(cache[0], key, strict=True)):
             b = MinMaxBounds(self.lo_, self.hi_)
             cache = self._inputs_cache = (key, b.lo, b.span, len(self._resolve(key[2])[0]))
-        _, lo, span, n_s = cache
-        X = np.asarray(X, dtype=np.float64)
-        if X.shape[-1] != lo.shape[0]:
-            raise ValueError(f"X has {X.shape[-1]} channels, bounds have {lo.shape[0]}")
-        Z = (X - lo) / span  # = apply_minmax(X, bounds)
-        x = np.ascontiguousarray(Z[:, :, :n_s], dtype=np.float32)
-        cmd = np.ascontiguousarray(Z[:, :, n_s:].mean(axis=1), dtype=np.float32)
-        return x, cmd
+        return cache[1:]
+
+    def _arrays(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Min-max normalised sensor windows ``[n, T, sensors]`` and window-mean commands
+        ``[n, n_cmd]``, float32 (the network's two inputs)."""
+        lo, span, n_s = self._bounds()
+        X = np.ascontiguousarray(X, dtype=np.float64)
+        if X.ndim != 3 or X.shape[-1] != lo.shape[0]:
+            raise ValueError(f"X must be [n, T, {lo.shape[0]}] (the bounds' channels), got "
+                             f"{X.shape}")
+        return fk.minmax_split(X, lo, span, n_s)
 
     def _build_module(self, n_channels: int, n_samples: int, n_outputs: int) -> nn.Module:
         self._check_params()

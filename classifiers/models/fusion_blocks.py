@@ -190,14 +190,18 @@ class FusionNet(nn.Module):
         """Drop the cached ``EvalPlan`` (needed only after replacing a Parameter object)."""
         self._plan = None
 
-    def fast_forward_numpy(self, x: np.ndarray, cmd: np.ndarray) -> np.ndarray:
-        """``fast_forward`` on float32 arrays, without building tensors for the inputs and
-        outputs (the single-window path of the belief in the loop); the same plan and maths."""
+    def eval_plan(self) -> EvalPlan:
+        """The cached ``EvalPlan``, rebuilt first if a tensor it was built from changed."""
         plan = self._plan
         if plan is None or not plan.current():
             with torch.inference_mode():
                 plan = self._plan = EvalPlan(self)
-        return plan.run(x, cmd)
+        return plan
+
+    def fast_forward_numpy(self, x: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+        """``fast_forward`` on float32 arrays, without building tensors for the inputs and
+        outputs; the same plan and maths."""
+        return self.eval_plan().run(x, cmd)
 
     def fast_forward(self, x: torch.Tensor, cmd: torch.Tensor) -> torch.Tensor:
         """``forward`` in eval mode (running BatchNorm statistics, no dropout), whatever the
@@ -246,9 +250,9 @@ class EvalPlan:
     (running statistics: eval mode), weights re-laid as the kernels read them (taps and inputs
     before outputs), the trunk's time columns permuted to the kernels' (tunnel, time, channel)
     feature order, the label heads stacked. Dropout is the identity. The time tunnels, the
-    command MLP, the trunk and the heads run as numba kernels window by window; the
-    ``SmallHeatmapNet`` runs its folded convolutions in torch (faster than a kernel at these
-    sizes) and a ResNet heatmap backbone its own eval forward. Only the summation order differs
+    command MLP, the trunk, the heads and the ``SmallHeatmapNet``'s folded convolutions run as
+    numba kernels window by window (a resize, if asked for, stays torch's); a ResNet heatmap
+    backbone runs its own eval forward. Only the summation order differs
     from the modules (float32 rounding).
     """
 
@@ -280,19 +284,25 @@ class EvalPlan:
             # 1x1 convs: [g w, 2w, 1] -> [g, in, out]
             (w3a, b3a), (w5a, b5a), (w1, b1), (wpp, bpp) = (
                 _conv_fold(m) for m in (tt.b3[0], tt.b5[0], tt.b1, tt.bp[1]))
-            wh = torch.cat([m.view(g, w, 2 * w).transpose(1, 2) for m in (w3a, w5a, w1)], 2)
-            bh = torch.cat([m.view(g, w) for m in (b3a, b5a, b1)], 1)
             (w3, b3), (w5, b5) = _conv_fold(tt.b3[1]), _conv_fold(tt.b5[1])
             w3 = w3.view(g, w, w, 3).permute(0, 3, 2, 1)  # [g, tap, in, out]
             w5 = w5.view(g, w, w, 5).permute(0, 3, 2, 1)
             wr, br = _conv_fold(tt.reduce)  # inputs in module order [b1, b3, b5, bp]
             wr = wr.view(g, 4 * w, 4 * w, 3).permute(0, 3, 2, 1)  # [g, tap, in, out]
-            wrq = wr[:, :, w:3 * w]  # inputs q = [b3, b5]
-            wra = torch.cat([wr[:, :, :w], wr[:, :, 3 * w:]], 2)  # inputs [b1, bp]
+            # the kernel's products (fusion_kernels.time_tunnels): a = [h, maxpool h] @ wa;
+            # q = [k3 taps of a[:, :w], k5 taps of a[:, w:2w]] @ wq; reduce on per-tap [q, b1, bp]
+            wa = torch.zeros(g, 4 * w, 4 * w)
+            wa[:, :2 * w, :3 * w] = torch.cat(
+                [m.view(g, w, 2 * w).transpose(1, 2) for m in (w3a, w5a, w1)], 2)
+            wa[:, 2 * w:, 3 * w:] = wpp.view(g, w, 2 * w).transpose(1, 2)
+            ba = torch.cat([m.view(g, w) for m in (b3a, b5a, b1, bpp)], 1)
+            wq = torch.zeros(g, 8 * w, 2 * w)
+            wq[:, :3 * w, :w] = w3.reshape(g, 3 * w, w)
+            wq[:, 3 * w:, w:] = w5.reshape(g, 5 * w, w)
+            wrr = torch.cat([wr[:, :, w:3 * w], wr[:, :, :w], wr[:, :, 3 * w:]], 2)
             self.time = tuple(_np(t) for t in (
-                ws, bs.view(g, 2 * w), wh, bh, wpp.view(g, w, 2 * w).transpose(1, 2),
-                bpp.view(g, w), w3, b3.view(g, w), w5, b5.view(g, w), wrq, wra,
-                br.view(g, 4 * w)))
+                ws, bs.view(g, 2 * w), wa, ba, wq, torch.cat([b3.view(g, w), b5.view(g, w)], 1),
+                wrr.reshape(g, 12 * w, 4 * w), br.view(g, 4 * w)))
             t_out, n_feat = tt.flat // (4 * w), tt.out_features
             self.n_tunnel_feat = g * tt.flat
             wt = w_trunk[:, col:col + n_feat]
@@ -307,7 +317,8 @@ class EvalPlan:
                     -1, n_feat))
             col += n_feat
         self.heat_net: nn.Module | None = None
-        self.heat_small: list[tuple[torch.Tensor, torch.Tensor, int]] | None = None
+        # (conv weights, biases, strides) per layer of a SmallHeatmapNet
+        self.heat_small: tuple[tuple, tuple, np.ndarray] | None = None
         self.heat_size = None
         self.heat_col = col
         if net.heatmap is not None:
@@ -315,12 +326,14 @@ class EvalPlan:
             self.heat_size = hb.size
             if isinstance(hb.net, SmallHeatmapNet):
                 body = list(hb.net.body)
-                self.heat_small = []
+                ws, bs, strides = [], [], []
                 for i in range(0, len(body) - 2, 3):
                     conv = body[i]
                     wc, bc = _fold_bn(conv.weight, conv.bias, body[i + 1])
-                    self.heat_small.append((wc.contiguous(), bc.contiguous(),
-                                            int(conv.stride[0])))
+                    ws.append(_np(wc.permute(2, 3, 1, 0).reshape(-1, wc.shape[0])))  # [9 in, out]
+                    bs.append(_np(bc))
+                    strides.append(int(conv.stride[0]))
+                self.heat_small = (tuple(ws), tuple(bs), np.array(strides, np.int64))
             else:
                 self.heat_net = hb.net
             parts.append(w_trunk[:, col:col + hb.out_features])
@@ -342,6 +355,12 @@ class EvalPlan:
         self.w_h2 = _np(torch.cat([h[2].weight for h in heads], 0))  # [n, lh]
         self.b_h2 = _np(torch.cat([h[2].bias for h in heads], 0))
 
+    @property
+    def uses_torch(self) -> bool:
+        """Whether ``run`` calls torch (a ResNet heatmap backbone or a resize)."""
+        return self.heat_net is not None or (self.heat_small is not None and
+                                             self.heat_size is not None)
+
     def __call__(self, x: torch.Tensor, cmd: torch.Tensor) -> torch.Tensor:
         """Logits ``[B, labels]`` of ``x [B, T, sensors]`` and ``cmd [B, n_cmd]``."""
         return torch.from_numpy(self.run(x.detach().numpy(), cmd.detach().numpy()))
@@ -359,7 +378,9 @@ class EvalPlan:
                 tmp = np.empty((n_b, self.n_tunnel_feat), np.float32)
                 fk.time_tunnels(xn, *self.time, tmp, 0)
                 fk.grouped_linear(tmp.reshape(n_b, g, flat), wa, ba, z, 0)
-        if self.heat_net is not None or self.heat_small is not None:
+        if self.heat_small is not None and self.heat_size is None:  # native image: no torch
+            fk.small_heatmap(xn, *self.heat_small, z, self.heat_col)
+        elif self.heat_net is not None or self.heat_small is not None:
             # as HeatmapBranch
             img = torch.from_numpy(xn).clamp(0.0, 1.0).transpose(1, 2).unsqueeze(1)
             if self.heat_size is not None:
@@ -367,17 +388,14 @@ class EvalPlan:
                                                 align_corners=False)
             if self.heat_small is None:
                 with torch.inference_mode():  # a torch backbone: no autograd graph
-                    feat = self.heat_net(img)
-            else:
-                for wc, bc, stride in self.heat_small:
-                    img = nn.functional.conv2d(img, wc, bc, stride, 1).relu_()
-                feat = img.mean((2, 3))
-            z[:, self.heat_col:self.cmd_col] = feat.numpy()
+                    z[:, self.heat_col:self.cmd_col] = self.heat_net(img).numpy()
+            else:  # channel-last [B, H, W, 1] for the kernels
+                fk.small_heatmap_image(np.ascontiguousarray(img.numpy().transpose(0, 2, 3, 1)),
+                                       *self.heat_small, z, self.heat_col)
         if self.command is not None:
-            w1, b1, w2, b2 = self.command
-            c = np.ascontiguousarray(cmd, dtype=np.float32)
-            hid = np.empty((n_b, w1.shape[1]), np.float32)
-            fk.dense_relu(c, w1, b1, hid, 0)
-            fk.dense_relu(hid, w2, b2, z, self.cmd_col)
+            return fk.command_trunk_heads(z, np.ascontiguousarray(cmd, dtype=np.float32),
+                                          *self.command, self.cmd_col, self.wt_trunk,
+                                          self.b_trunk, self.wt_h1, self.b_h1, self.w_h2,
+                                          self.b_h2)
         return fk.trunk_heads(z, self.wt_trunk, self.b_trunk, self.wt_h1, self.b_h1, self.w_h2,
                               self.b_h2)
