@@ -22,6 +22,7 @@ import numpy as np
 
 from policies.scripted.quadruped import CONDITIONS, GAIT_TABLE, GaitScheduler, GaitSetting
 from terrain_env.envs.quadruped import QuadrupedEnv
+from terrain_env.experiments.reproduce.common import write_atomic
 
 # Per condition: the materials of its layout preset, in stripes long enough that no setting
 # reaches the end within an episode (finishing early would cut a fast gait's return short);
@@ -36,9 +37,20 @@ CONDITION_LAYOUTS: dict[str, dict] = {
     "soft": {"kind": "stripes", "materials": ["grass", "carpet"], "length_m": 6.0,
              "shuffle": True},
 }
-SPEED_FACTORS = (0.6, 0.9, 1.2)
+# the default grid keeps every optimum inside it (a 3 x 3 x 3 grid up to 1.2 x and 3.5 Hz had
+# them on its edge); the trot's limits are terrain_env.robots.gait.GAIT_RANGES (vx <= 1.2 m/s)
+SPEED_FACTORS = (0.6, 0.9, 1.2, 1.5)
 STEP_HEIGHTS = (0.04, 0.07, 0.10)
-STEP_FREQS = (2.5, 3.0, 3.5)
+STEP_FREQS = (2.5, 3.0, 3.5, 4.0)
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}") from None
+    return vals
 
 
 def run_episode(args: tuple[dict, GaitSetting, int, int]) -> dict:
@@ -78,11 +90,15 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=8.0)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", type=Path, default=GAIT_TABLE)
+    p.add_argument("--speed-factors", type=_floats, default=SPEED_FACTORS)
+    p.add_argument("--step-heights", type=_floats, default=STEP_HEIGHTS)
+    p.add_argument("--step-freqs", type=_floats, default=STEP_FREQS)
     p.add_argument("--course-seeds", type=int, default=6,
                    help="episodes of 30 s on the fusion2025 course, oracle vs blind (0: skip)")
     a = p.parse_args()
     steps = int(round(a.seconds / 0.02))
-    grid = [GaitSetting(*s) for s in itertools.product(SPEED_FACTORS, STEP_HEIGHTS, STEP_FREQS)]
+    grid = [GaitSetting(*s) for s in itertools.product(a.speed_factors, a.step_heights,
+                                                        a.step_freqs)]
     jobs = [(CONDITION_LAYOUTS[c], s, seed, steps) for c in CONDITIONS for s in grid
             for seed in range(a.seeds)]
     with ProcessPoolExecutor(a.workers) as pool:
@@ -91,8 +107,8 @@ def main() -> None:
     falls = np.array([r["fell"] for r in res]).reshape(ret.shape).mean(axis=2)
     mean = ret.mean(axis=2)  # [condition, setting]
     blind = int(np.argmax(mean.sum(axis=0)))
-    table = {"grid": {"speed_factor": SPEED_FACTORS, "step_height": STEP_HEIGHTS,
-                      "step_freq": STEP_FREQS},
+    table = {"grid": {"speed_factor": a.speed_factors, "step_height": a.step_heights,
+                      "step_freq": a.step_freqs},
              "episode_s": a.seconds, "seeds": a.seeds, "conditions": {},
              "blind": {**grid[blind].__dict__, "returns": {}}}
     print("| condition | best speed factor | step height m | step freq Hz | return | falls |"
@@ -126,7 +142,7 @@ def main() -> None:
                   f"return {course[name]['return']:.2f} +- {course[name]['return_std']:.2f}, "
                   f"falls {course[name]['fall_rate']:.0%}, x {course[name]['distance_m']:.1f} m")
         table["course_fusion2025"] = course
-    a.out.write_text(json.dumps(table, indent=1) + "\n")
+    write_atomic(a.out, json.dumps(table, indent=1) + "\n")
 
 
 if __name__ == "__main__":

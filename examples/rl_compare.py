@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import multiprocessing as mp
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +43,12 @@ class Args:
     log_std_init: float = -1.0
     """PPO's initial log std: at 0 (SB3's default) random yaw corrections of +-2 rad/s throw
     the rover off the lane before it learns anything"""
+    obs_fields: str = ""
+    """comma-separated observation fields to keep (empty: all); e.g.
+    speed_estimate,speed_command,roll_pitch,lane_offset,heading_error,progress removes the
+    proprioceptive terrain cues (vibration, gyro, torques), so the belief is the only one"""
+    workers: int = 1
+    """agents trained (and evaluation episodes run) in parallel processes"""
     out: str = "runs/rl_compare"
     """output folder: one sub-folder per agent and per evaluation"""
 
@@ -52,21 +60,33 @@ def parse_args() -> Args:
     return Args(**vars(p.parse_args()))
 
 
-def main(args: Args) -> None:
+def _train_one(job: dict) -> Path:
     from policies.rl import train
+
+    return train(**job)
+
+
+def main(args: Args) -> None:
     from terrain_env.experiments.compare import compare, held_out_layout
+    from terrain_env.experiments.reproduce.common import write_atomic
 
     out = Path(args.out)
     layout = held_out_layout(args.layout)  # shuffled stripes in training too
     agents = {"blind": "none", "oracle": "oracle"}
     if args.classifier:
         agents["classifier"] = args.classifier
-    models = {}
-    for name, belief in agents.items():
-        kw = ({"policy_kwargs": {"log_std_init": args.log_std_init}} if args.algo == "ppo"
-              else None)
-        models[name] = train(args.robot, belief, args.steps, args.seed, out / name, args.algo,
-                             args.n_envs, layout, verbose=0, algo_kwargs=kw)
+    kw = {"policy_kwargs": {"log_std_init": args.log_std_init}} if args.algo == "ppo" else None
+    jobs = {name: {"robot": args.robot, "belief": belief, "steps": args.steps,
+                   "seed": args.seed, "out": out / name, "algo": args.algo,
+                   "n_envs": args.n_envs, "layout": layout, "verbose": 0, "algo_kwargs": kw,
+                   "obs_fields": args.obs_fields.split(",") if args.obs_fields else None}
+            for name, belief in agents.items()}
+    if args.workers > 1:  # each agent is deterministic on its own: parallel changes nothing
+        with ProcessPoolExecutor(args.workers, mp_context=mp.get_context("spawn")) as pool:
+            futures = {name: pool.submit(_train_one, job) for name, job in jobs.items()}
+            models = {name: f.result() for name, f in futures.items()}
+    else:
+        models = {name: _train_one(job) for name, job in jobs.items()}
     evals = [(name, name, agents[name]) for name in agents]
     if args.classifier:  # trained with the truth, deployed with the classifier
         evals.append(("oracle-trained, classifier belief", "oracle", args.classifier))
@@ -74,11 +94,13 @@ def main(args: Args) -> None:
     for label, agent, belief in evals:
         mode = belief if belief in ("none", "oracle") else f"classifier:{belief}"
         s = compare(args.robot, str(models[agent]), mode, [args.layout], args.eval_seeds,
-                    out / f"eval_{label.split(',')[0]}", args.eval_seed_offset, plots=False)
+                    out / f"eval_{label.split(',')[0]}", args.eval_seed_offset, plots=False,
+                    workers=args.workers)
         rows.append((label, s[0]))
     blind = rows[0][1]["return_mean"]
-    lines = [f"PPO budget {args.steps} steps, seed {args.seed}, {args.eval_seeds} held-out "
-             f"episodes on shuffled {args.layout}", "",
+    fields = f", observation fields {args.obs_fields}" if args.obs_fields else ""
+    lines = [f"{args.algo.upper()} budget {args.steps} steps, seed {args.seed}, "
+             f"{args.eval_seeds} held-out episodes on shuffled {args.layout}{fields}", "",
              "| agent | return (95 % CI) | gap to blind | success | falls |",
              "| --- | --- | --- | --- | --- |"]
     for label, s in rows:
@@ -86,7 +108,7 @@ def main(args: Args) -> None:
                      f"{s['return_mean'] - blind:+.3f} | {s['success']:.2f} | {s['falls']:.2f} |")
     text = "\n".join(lines)
     print(text)
-    (out / "rl_compare.md").write_text(text + "\n")
+    write_atomic(out / "rl_compare.md", text + "\n")
 
 
 if __name__ == "__main__":

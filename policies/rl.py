@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,10 +29,12 @@ ALGOS = ("ppo", "sac")
 
 
 def _env_kwargs(robot: str, belief: Any, layout: str | dict | None,
-                belief_kwargs: dict | None) -> dict:
+                belief_kwargs: dict | None, obs_fields: Sequence[str] | None = None) -> dict:
     kw: dict = {"belief": belief}
     if belief_kwargs:
         kw["belief_kwargs"] = belief_kwargs
+    if obs_fields is not None:
+        kw["obs_fields"] = list(obs_fields)
     if layout is not None:
         kw["layout"] = layout
     return kw
@@ -40,8 +42,9 @@ def _env_kwargs(robot: str, belief: Any, layout: str | dict | None,
 
 def make_vec(robot: str, belief: Any = "none", n_envs: int = 1, seed: int = 0,
              layout: str | dict | None = None, belief_kwargs: dict | None = None,
-             subprocess: bool = False):
-    """SB3 vector env of ``robot`` with the belief applied inside each worker."""
+             subprocess: bool = False, obs_fields: Sequence[str] | None = None):
+    """SB3 vector env of ``robot`` with the belief (and ``obs_fields``) applied inside each
+    worker."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -50,7 +53,8 @@ def make_vec(robot: str, belief: Any = "none", n_envs: int = 1, seed: int = 0,
     if robot not in ENV_IDS:
         raise ValueError(f"unknown robot {robot!r}; allowed: {list(ENV_IDS)}")
     return make_vec_env(_env_id(robot), n_envs=n_envs, seed=seed,
-                        env_kwargs=_env_kwargs(robot, belief, layout, belief_kwargs),
+                        env_kwargs=_env_kwargs(robot, belief, layout, belief_kwargs,
+                                               obs_fields),
                         vec_env_cls=SubprocVecEnv if subprocess else DummyVecEnv)
 
 
@@ -59,10 +63,13 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
           layout: str | dict | None = None, belief_kwargs: dict | None = None,
           normalize: bool = True, checkpoint_every: int = 50_000, subprocess: bool = False,
           algo_kwargs: dict | None = None, tensorboard: bool = True, verbose: int = 0,
-          torch_threads: int | None = 1) -> Path:
+          torch_threads: int | None = 1, obs_fields: Sequence[str] | None = None) -> Path:
     """Train ``algo`` for ``steps`` env steps; returns the path of the saved model.
 
     ``torch_threads=1`` by default: for these small MLPs extra threads cost more than they give.
+    ``obs_fields``: keep only these fields of the env's observation (``ObservationFields``; the
+    belief is appended after them); saved in ``config.json``, so ``compare`` builds its envs
+    the same way.
     """
     import torch
     from stable_baselines3 import PPO, SAC
@@ -79,7 +86,7 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
         torch.set_num_threads(int(torch_threads))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    venv = make_vec(robot, belief, n_envs, seed, layout, belief_kwargs, subprocess)
+    venv = make_vec(robot, belief, n_envs, seed, layout, belief_kwargs, subprocess, obs_fields)
     if normalize:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0)
     kw: dict = {"seed": seed, "verbose": verbose, "device": "cpu",
@@ -99,13 +106,20 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
         venv.save(str(out / "vecnormalize.pkl"))
     config = {"robot": robot, "belief": belief if isinstance(belief, str) else repr(belief),
               "belief_kwargs": belief_kwargs or {}, "steps": int(steps), "seed": seed,
-              "algo": algo, "n_envs": n_envs, "layout": layout, "normalize": normalize}
+              "algo": algo, "n_envs": n_envs, "layout": layout, "normalize": normalize,
+              "obs_fields": None if obs_fields is None else list(obs_fields)}
     fd, tmp = tempfile.mkstemp(dir=out, suffix=".tmp")
     with os.fdopen(fd, "w") as f:
         json.dump(config, f, indent=1, default=str)
     os.replace(tmp, out / "config.json")
     venv.close()
     return path
+
+
+def model_config(path: str | os.PathLike) -> dict:
+    """The ``config.json`` saved beside a model by :func:`train` (``{}`` if there is none)."""
+    cfg = Path(path).parent / "config.json"
+    return json.loads(cfg.read_text()) if cfg.is_file() else {}
 
 
 def load_policy(path: str | os.PathLike, observation_space=None) -> Callable[[np.ndarray],
@@ -122,8 +136,8 @@ def load_policy(path: str | os.PathLike, observation_space=None) -> Callable[[np
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"no model file at {path}")
-    cfg_path = path.parent / "config.json"
-    algo = json.loads(cfg_path.read_text()).get("algo", "ppo") if cfg_path.exists() else None
+    cfg = model_config(path)
+    algo = cfg.get("algo", "ppo") if cfg else None
     classes = {"ppo": [PPO], "sac": [SAC], None: [PPO, SAC]}[algo]
     model, err = None, None
     for cls in classes:

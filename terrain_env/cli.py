@@ -77,7 +77,8 @@ def _train_policy(args: argparse.Namespace) -> None:
     if belief.startswith("classifier:"):
         belief = belief.split(":", 1)[1]
     path = train(args.robot, belief, args.steps, args.seed, args.out, args.algo, args.n_envs,
-                 args.layout, subprocess=args.subprocess, verbose=1)
+                 args.layout, subprocess=args.subprocess, verbose=1,
+                 obs_fields=args.obs_fields.split(",") if args.obs_fields else None)
     print(f"model -> {path}")
 
 
@@ -167,6 +168,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--n-envs", type=int, default=4)
     r.add_argument("--layout", default=None)
     r.add_argument("--subprocess", action="store_true", help="SubprocVecEnv workers")
+    r.add_argument("--obs-fields", default=None,
+                   help="keep only these observation fields (comma-separated names of the "
+                        "env's observation_structure); the belief is appended after them")
     r.add_argument("--out", required=True)
     r.set_defaults(func=_train_policy)
 

@@ -199,3 +199,31 @@ def test_quadruped_belief_modes() -> None:
         obs, *_, info = env.step(np.zeros(6, np.float32))
         assert env.observation_space.contains(obs)
     assert info["belief_correct"] is True
+
+
+def test_observation_fields_below_the_belief() -> None:
+    from terrain_env.wrappers import ObservationFields
+
+    full = gym.make("terrain_env/Rover-v0", belief="oracle")
+    part = gym.make("terrain_env/Rover-v0", belief="oracle",
+                    obs_fields=["lane_offset", "speed_estimate"])
+    o_full, _ = full.reset(seed=4)
+    o_part, _ = part.reset(seed=4)
+    st = find_belief(full).observation_structure
+    for _ in range(5):  # same seed, same actions: the kept fields are the full obs' entries
+        a = np.array([0.4, 0.1], np.float32)
+        o_full, *_ = full.step(a)
+        o_part, *_ = part.step(a)
+    expect = np.concatenate([o_full[st["lane_offset"]], o_full[st["speed_estimate"]],
+                             o_full[st["belief"]]])
+    np.testing.assert_array_equal(o_part, expect)
+    assert part.observation_space.contains(o_part)
+    assert list(find_belief(part).observation_structure) == ["lane_offset", "speed_estimate",
+                                                            "belief"]
+    bare = ObservationFields(RoverEnv(), ["progress", "roll_pitch"])  # no belief: 3 values
+    o, _ = bare.reset(seed=0)
+    assert o.shape == (3,) and bare.observation_space.contains(o)
+    with pytest.raises(ValueError, match="unknown: \\['vibration'\\]"):
+        gym.make("terrain_env/Rover-v0", obs_fields=["vibration"])
+    with pytest.raises(ValueError, match="list of field names"):
+        gym.make("terrain_env/Rover-v0", obs_fields="progress")

@@ -61,6 +61,22 @@ def test_model_in_compare_and_shape_check(tmp_path) -> None:
         load_policy(path, make_rover(layout=SHORT, belief="none").observation_space)
 
 
+def test_obs_fields_model_is_evaluated_with_its_fields(tmp_path) -> None:
+    from policies.rl import model_config, train
+    from terrain_env.experiments.compare import compare
+
+    fields = ["speed_estimate", "lane_offset", "heading_error", "progress"]
+    path = train("rover", "oracle", 256, seed=2, out=tmp_path / "p", n_envs=1, layout=SHORT,
+                 algo_kwargs=FAST, tensorboard=False, obs_fields=fields)
+    assert model_config(path)["obs_fields"] == fields
+    from stable_baselines3 import PPO
+
+    assert PPO.load(path).observation_space.shape == (4 + 3,)  # 4 fields + 3 materials
+    s = compare("rover", str(path), "oracle", [SHORT], 1, tmp_path / "c", max_steps=30,
+                progress=False, plots=False)  # builds its env with the model's fields
+    assert s[0]["n"] == 1 and np.isfinite(s[0]["return_mean"])
+
+
 def test_ppo_is_deterministic_for_a_seed(tmp_path) -> None:
     from stable_baselines3 import PPO
 

@@ -140,14 +140,14 @@ class ModelController:
 
 # -- episodes ----------------------------------------------------------------------------------
 def _make_env(robot: str, layout: dict, mode: BeliefMode, extra: dict,
-              max_steps: int | None = None):
+              max_steps: int | None = None, obs_fields: list[str] | None = None):
     from gymnasium.wrappers import TimeLimit
 
     from terrain_env.envs.factory import make_quadruped, make_rover
 
     make = make_rover if robot == "rover" else make_quadruped
     kw = {**extra, **mode.kwargs} if mode.source in ("oracle", "uniform") else mode.kwargs
-    env = make(layout=layout, belief=mode.source, belief_kwargs=kw)
+    env = make(layout=layout, belief=mode.source, belief_kwargs=kw, obs_fields=obs_fields)
     import gymnasium as gym
 
     import terrain_env  # noqa: F401  (registers the ids)
@@ -159,7 +159,12 @@ def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, co
                 seed: int, oracle_kw: dict, rover_mode: str = "argmax",
                 record: bool = False, max_steps: int | None = None) -> dict:
     """One episode -> a row of ``episodes.csv`` (and the trace for the plots if ``record``)."""
-    env = _make_env(robot, layout, mode, oracle_kw, max_steps)
+    fields = None
+    if controller != "scripted":  # the observation fields the model was trained on
+        from policies.rl import model_config
+
+        fields = model_config(controller).get("obs_fields")
+    env = _make_env(robot, layout, mode, oracle_kw, max_steps, fields)
     base = env.unwrapped
     if controller == "scripted":
         ctrl = ScriptedController(robot, env, mode.label in BLIND_MODES, rover_mode)
@@ -169,7 +174,8 @@ def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, co
     acc = [base.sensor_channels.index(f"acc_{a}") for a in "xyz"]
     sums: dict[str, float] = {}
     ret, steps, sq, n_sq = 0.0, 0, 0.0, 0
-    correct, ages, trace = [], [], {"x": [], "y": [], "true": [], "believed": [], "p": []}
+    correct, ages = [], []
+    trace: dict = {"x": [], "y": [], "true": [], "believed": [], "p": [], "speed": []}
     term = trunc = False
     while not (term or trunc):
         obs, r, term, trunc, info = env.step(ctrl.act(obs, info))
@@ -191,6 +197,7 @@ def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, co
             trace["x"].append(float(info["position"][0]))
             trace["y"].append(float(info["position"][1]))
             trace["true"].append(info["terrain"])
+            trace["speed"].append(float(info.get("speed", math.nan)))
             has = b is not None and np.isfinite(info.get("belief_age_s", math.inf))
             trace["believed"].append(w.belief_classes[int(np.argmax(b))]
                                      if has and not w.multilabel else None)

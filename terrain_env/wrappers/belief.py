@@ -34,6 +34,7 @@ from gymnasium import spaces
 
 from classifiers.base import LABEL_NAMES, OnlineTerrainClassifier, WindowClassifier
 from classifiers.online import OnlineClassifier
+from terrain_env.wrappers.fields import observation_structure
 
 SOURCES = ("none", "uniform", "oracle")
 
@@ -160,7 +161,7 @@ class TerrainBelief(gym.Wrapper):
     def _build_spaces(self) -> None:
         n = len(self.belief_classes)
         space = self.env.observation_space
-        structure = dict(getattr(self.env.unwrapped, "observation_structure", {}))
+        structure = observation_structure(self.env)  # an ObservationFields below may re-lay it
         if n == 0:
             self.observation_space = space
         elif isinstance(space, spaces.Box) and len(space.shape) == 1:
