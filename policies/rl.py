@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -76,6 +75,8 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from terrain_env.experiments.files import write_atomic
+
     if algo not in ALGOS:
         raise ValueError(f"unknown algo {algo!r}; allowed: {list(ALGOS)}")
     if algo == "sac" and robot != "rover":
@@ -108,10 +109,7 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
               "belief_kwargs": belief_kwargs or {}, "steps": int(steps), "seed": seed,
               "algo": algo, "n_envs": n_envs, "layout": layout, "normalize": normalize,
               "obs_fields": None if obs_fields is None else list(obs_fields)}
-    fd, tmp = tempfile.mkstemp(dir=out, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(config, f, indent=1, default=str)
-    os.replace(tmp, out / "config.json")
+    write_atomic(out / "config.json", json.dumps(config, indent=1, default=str))
     venv.close()
     return path
 

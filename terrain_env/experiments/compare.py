@@ -17,7 +17,6 @@ import io as _io
 import math
 import multiprocessing as mp
 import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +25,7 @@ import numpy as np
 from tqdm import tqdm
 
 from classifiers.base import LABEL_NAMES
+from terrain_env.experiments.files import save_figure, write_atomic
 from terrain_env.terrain.layout import PRESETS, TerrainLayout
 from terrain_env.wrappers.belief import SOURCES, find_belief
 
@@ -282,13 +282,6 @@ def markdown(summary: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def _write_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w", newline="") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
 def _csv_text(rows: list[dict]) -> str:
     keys = list(dict.fromkeys(k for r in rows for k in r))
     buf = _io.StringIO()
@@ -303,13 +296,6 @@ def _colour(name: str | None) -> tuple:
     from terrain_env.terrain.materials import MATERIALS
 
     return MATERIALS[name].rgba if name in MATERIALS else (1.0, 1.0, 1.0, 1.0)
-
-
-def _save_fig(fig, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png")
-    os.close(fd)
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, path)
 
 
 def plot_timeline(traces: dict, path: Path, title: str) -> None:
@@ -339,7 +325,7 @@ def plot_timeline(traces: dict, path: Path, title: str) -> None:
     axes[-1, 0].set_xlabel("course x (m)")
     fig.suptitle(title, y=0.995, fontsize=9)
     fig.tight_layout()
-    _save_fig(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -370,7 +356,7 @@ def plot_trajectory(traces: dict, path: Path, title: str) -> None:
     ax.set_ylabel("y (m), modes offset")
     ax.set_title(title + " (dots: believed material)", fontsize=9)
     fig.tight_layout()
-    _save_fig(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -415,9 +401,9 @@ def compare(robot: str, controller: str, beliefs: str | Sequence[str],
         if t is not None:
             traces.setdefault(r["layout"], {})[r["belief"]] = t
     summary = summarise(rows)
-    _write_text(out / "episodes.csv", _csv_text(rows))
-    _write_text(out / "summary.csv", _csv_text(summary))
-    _write_text(out / "summary.md", markdown(summary) + "\n")
+    write_atomic(out / "episodes.csv", _csv_text(rows))
+    write_atomic(out / "summary.csv", _csv_text(summary))
+    write_atomic(out / "summary.md", markdown(summary) + "\n")
     if plots:
         for name, tr in traces.items():
             plot_timeline(tr, out / f"timeline_{name}.png", f"{robot} on {name}, seed "

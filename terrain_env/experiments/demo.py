@@ -13,12 +13,13 @@
 from __future__ import annotations
 
 import csv
-import os
+import io
 from pathlib import Path
 
 import numpy as np
 
 from terrain_env.envs.rover import RoverEnv
+from terrain_env.experiments.files import save_figure, write_atomic
 from terrain_env.experiments.signatures import high_pass_rms, wheel_penetration
 
 
@@ -91,19 +92,16 @@ def plot_trace(run: dict, path: Path) -> None:
            title="Rover IMU over the course, shaded by true terrain")
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
-    os.replace(tmp, path)
 
 
 def write_csv(rows: list[dict], path: Path) -> None:
-    tmp = path.with_suffix(".tmp")
-    with open(tmp, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    os.replace(tmp, path)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    write_atomic(path, buf.getvalue())
 
 
 def run_signatures(out_dir: str | Path = "runs/demo", layout: str = "sarcevic2023",

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -17,16 +16,12 @@ import numpy as np
 from classifiers import io
 from classifiers.data import load_dataset, make_windows
 from classifiers.evaluate import latency_per_window, metrics, train_on_dataset
+from terrain_env.experiments.files import write_atomic
 
 
 def write_json(path: str | os.PathLike, obj: dict) -> None:
-    """Write ``obj`` atomically (temporary file + rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(obj, f, indent=1, default=_json_default)
-    os.replace(tmp, path)
+    """Write ``obj`` as JSON, atomically (temporary file + rename)."""
+    write_atomic(path, json.dumps(obj, indent=1, default=_json_default))
 
 
 def _json_default(o):

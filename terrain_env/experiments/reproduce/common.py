@@ -14,8 +14,6 @@ import hashlib
 import inspect
 import io
 import json
-import os
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -25,6 +23,7 @@ import numpy as np
 
 import terrain_env
 from classifiers.data import Dataset, load_dataset, write_dataset
+from terrain_env.experiments.files import write_atomic
 from terrain_env.terrain.layout import TerrainLayout
 
 _SIM_ROOT = Path(terrain_env.__file__).resolve().parent
@@ -200,20 +199,6 @@ def csv_text(header: Sequence[str], rows: Sequence[Sequence]) -> str:
 def slug(s: str) -> str:
     keep = "".join(c.lower() if c.isalnum() else "_" for c in s)
     return "_".join(p for p in keep.split("_") if p)[:40]
-
-
-def write_atomic(path: Path, text: str) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
 
 
 def pct(x: float) -> float:
