@@ -1,6 +1,7 @@
 #!/bin/bash
 # The belief comparisons of docs/belief.md ("Current numbers"), end to end, into OUT (default
-# runs/belief_results). About 10 min on 2 cores. Run from the repository root with the venv on.
+# runs/belief_results). About 20 min on 2 cores. Run from the repository root with the venv on.
+# The quadruped uses policies/scripted/gait_table.json (examples/quadruped_gait_search.py).
 set -euo pipefail
 OUT=${1:-runs/belief_results}
 mkdir -p "$OUT"
@@ -15,11 +16,18 @@ for L in 6 12; do
       --belief "none,classifier:$OUT/rover_sarcevic_w0.5.safetensors,oracle" \
       --layouts sarcevic2023 --seeds 20 --workers 2 --stripe-length $L --out "$OUT/rover_${L}m"
 done
-# quadruped: data, 1.0 s sarcevic2023 classifier, compare on 40 seeds
+# quadruped: data, 1.0 s sarcevic2023 classifier and paper 002's fusion2025 (small heatmap
+# backbone), compare on 160 seeds each
 terrain-env collect --robot quadruped --layout fusion2025 --speeds 0.4,0.7,1.0 --runs 4 \
     --seconds 30 --seed 0 --out "$OUT/quad_train.h5"
 terrain-env train --method sarcevic2023 --dataset "$OUT/quad_train.h5" --window-s 1.0 \
     --params "$P" --out "$OUT/quad_sarcevic_w1.0.safetensors"
 terrain-env compare --robot quadruped --controller scripted \
     --belief "none,classifier:$OUT/quad_sarcevic_w1.0.safetensors,oracle" \
-    --layouts fusion2025 --seeds 40 --workers 2 --out "$OUT/quad"
+    --layouts fusion2025 --seeds 160 --workers 2 --out "$OUT/quad_sarcevic"
+terrain-env train --method fusion2025 --dataset "$OUT/quad_train.h5" --window-s 0.5 --hop-s 0.1 \
+    --rate-hz 50 --params '{"heatmap_backbone": "small", "lr": 0.001, "epochs": 6, "n_threads": 1}' \
+    --seed 0 --out "$OUT/quad_fusion.safetensors"
+terrain-env compare --robot quadruped --controller scripted \
+    --belief "none,classifier:$OUT/quad_fusion.safetensors,oracle" \
+    --layouts fusion2025 --seeds 160 --workers 2 --out "$OUT/quad_fusion"
