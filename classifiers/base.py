@@ -47,6 +47,11 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
     ``default_hop_s`` is the time between windows that the method's paper uses online (its
     window stride): ``OnlineClassifier`` and ``TerrainBelief`` take it when no ``hop_s`` is
     given. 0.05 s unless a method says otherwise (``fusion2025``: 0.1 s, stride 5 at 50 Hz).
+
+    Optional hooks ``OnlineClassifier`` uses when a method has them: ``streaming_extractor(hop)``
+    + ``proba_from_streaming(features)`` (features updated sample by sample, ``sarcevic2023``)
+    and ``window_predictor()``, a ``window [T, channels] -> probabilities`` function bound to
+    the weights at call time (``fusion2025``: the per-window lookups done once).
     """
 
     multilabel: bool = False

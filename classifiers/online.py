@@ -104,6 +104,8 @@ class OnlineClassifier:
     After each ``update``, ``events`` lists ``(stream_sample_index, belief)`` for every window
     completed, and ``belief_age_s`` is the time from the end of the newest belief's window to the
     newest sample (at the classifier's rate; the resampler adds ``resampler.delay_s``).
+    ``reset()`` takes the classifier's ``window_predictor()`` if it has one: weights changed
+    in place (further training) take effect at the next reset.
     """
 
     def __init__(self, window_clf: WindowClassifier, stream_rate_hz: float,
