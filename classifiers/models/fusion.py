@@ -199,10 +199,11 @@ class Fusion2025(TorchWindowClassifier):
         plan = self.module_.eval_plan()
         lo, span, n_s = self._bounds()
         run, split, threads = plan.run, fk.minmax_split, self.n_threads
+        uses_torch = plan.uses_torch
 
         def predict(window: np.ndarray) -> np.ndarray:
             x, cmd = split(np.ascontiguousarray(window[None], dtype=np.float64), lo, span, n_s)
-            if plan.uses_torch:  # a ResNet backbone or a resize: as _predict_proba
+            if uses_torch:  # a ResNet backbone or a resize: as _predict_proba
                 with torch_threads(threads):
                     return _sigmoid(run(x, cmd))[0]
             return _sigmoid(run(x, cmd))[0]
