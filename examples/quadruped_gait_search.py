@@ -15,7 +15,7 @@ on one stripe are not spent on the next: walking the bricks slowly earns more pe
 but less per episode.
 
     python examples/quadruped_gait_search.py --seeds 8 --seconds 15 --workers 2 \
-        --tune-seeds 24 --top 6
+        --tune-seeds 24 --top 5 --course-seeds 20   # policies/scripted/gait_table.json
 """
 
 from __future__ import annotations
@@ -106,31 +106,31 @@ def tune_on_course(grid: list[GaitSetting], mean: np.ndarray, blind: int, seeds:
     assign = {c: int(np.argmax(mean[i])) for i, c in enumerate(CONDITIONS)}
     cands = {c: [int(j) for j in np.argsort(-mean[i])[:top]] for i, c in enumerate(CONDITIONS)}
     cache: dict[tuple, float] = {}
-    pool = ProcessPoolExecutor(workers)
+    with ProcessPoolExecutor(workers) as pool:
 
-    def score(assign: dict[str, int], blind_i: int, blind_mode: bool) -> float:
-        key = (blind_mode, blind_i) if blind_mode else (False, *assign.values())
-        if key not in cache:
-            table = _table(grid, assign, blind_i)
-            jobs = [(table, blind_mode, seed, 1500) for seed in range(seeds)]
-            cache[key] = float(np.mean([r["return"] for r in pool.map(run_course, jobs)]))
-        return cache[key]
+        def score(assign: dict[str, int], blind_i: int, blind_mode: bool) -> float:
+            key = (blind_mode, blind_i) if blind_mode else (False, *assign.values())
+            if key not in cache:
+                table = _table(grid, assign, blind_i)
+                jobs = [(table, blind_mode, seed, 1500) for seed in range(seeds)]
+                cache[key] = float(np.mean([r["return"] for r in pool.map(run_course, jobs)]))
+            return cache[key]
 
-    blind_cands = [int(j) for j in np.argsort(-mean.sum(axis=0))[:top]]
-    blind_scores = {j: score(assign, j, True) for j in blind_cands}
-    best_blind = max(blind_scores, key=blind_scores.get)
-    for _ in range(rounds):
-        changed = False
-        for c in CONDITIONS:
-            trial = {j: score({**assign, c: j}, best_blind, False) for j in cands[c]}
-            j = max(trial, key=trial.get)
-            changed |= j != assign[c]
-            assign[c] = j
-        if not changed:
-            break
-    scores = {"blind": blind_scores[best_blind], "oracle": score(assign, best_blind, False),
+        blind_cands = [int(j) for j in np.argsort(-mean.sum(axis=0))[:top]]
+        blind_scores = {j: score(assign, j, True) for j in blind_cands}
+        best_blind = max(blind_scores, key=blind_scores.get)
+        for _ in range(rounds):
+            changed = False
+            for c in CONDITIONS:
+                trial = {j: score({**assign, c: j}, best_blind, False) for j in cands[c]}
+                j = max(trial, key=trial.get)
+                changed |= j != assign[c]
+                assign[c] = j
+            if not changed:
+                break
+        oracle = score(assign, best_blind, False)
+    scores = {"blind": blind_scores[best_blind], "oracle": oracle,
               "blind_candidates": {str(grid[j]): v for j, v in blind_scores.items()}}
-    pool.shutdown()
     return assign, best_blind, scores
 
 
@@ -146,7 +146,7 @@ def main() -> None:
     p.add_argument("--tune-seeds", type=int, default=0,
                    help="tune blind and condition settings on the fusion2025 course with this "
                         "many 30 s episodes per candidate (0: keep the per-condition optima)")
-    p.add_argument("--top", type=int, default=6, help="candidates per condition when tuning")
+    p.add_argument("--top", type=int, default=5, help="candidates per condition when tuning")
     p.add_argument("--course-seeds", type=int, default=6,
                    help="episodes of 30 s on the fusion2025 course (seeds 1000+), oracle vs "
                         "blind (0: skip)")
