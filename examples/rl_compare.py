@@ -47,6 +47,15 @@ class Args:
     """comma-separated observation fields to keep (empty: all); e.g.
     speed_estimate,speed_command,roll_pitch,lane_offset,heading_error,progress removes the
     proprioceptive terrain cues (vibration, gyro, torques), so the belief is the only one"""
+    action_mode: str = ""
+    """the env's action_mode (empty: its default); rover ``speed``: the agent sets the speed
+    only and the lane assist steers, the scripted scheduler's problem"""
+    frame_skip: int = 0
+    """physics steps per agent decision (0: the env's, 8 = 50 Hz on the rover); at 40 (10 Hz)
+    each decision moves the rate-limited speed 5x more, which eases credit assignment"""
+    use_sde: int = 0
+    """1: PPO explores with gSDE (state-dependent noise held over a rollout), which makes
+    exploration persist through the rate-limited speed"""
     workers: int = 1
     """agents trained (and evaluation episodes run) in parallel processes"""
     out: str = "runs/rl_compare"
@@ -75,11 +84,16 @@ def main(args: Args) -> None:
     agents = {"blind": "none", "oracle": "oracle"}
     if args.classifier:
         agents["classifier"] = args.classifier
-    kw = {"policy_kwargs": {"log_std_init": args.log_std_init}} if args.algo == "ppo" else None
+    kw = {"policy_kwargs": {"log_std_init": args.log_std_init}} if args.algo == "ppo" else {}
+    if args.use_sde:
+        kw["use_sde"] = True
+    env_kwargs = {k: v for k, v in (("action_mode", args.action_mode),
+                                    ("frame_skip", args.frame_skip)) if v}
     jobs = {name: {"robot": args.robot, "belief": belief, "steps": args.steps,
                    "seed": args.seed, "out": out / name, "algo": args.algo,
                    "n_envs": args.n_envs, "layout": layout, "verbose": 0, "algo_kwargs": kw,
-                   "obs_fields": args.obs_fields.split(",") if args.obs_fields else None}
+                   "obs_fields": args.obs_fields.split(",") if args.obs_fields else None,
+                   "env_kwargs": env_kwargs or None}
             for name, belief in agents.items()}
     if args.workers > 1:  # each agent is deterministic on its own: parallel changes nothing
         with ProcessPoolExecutor(args.workers, mp_context=mp.get_context("spawn")) as pool:
@@ -99,6 +113,8 @@ def main(args: Args) -> None:
         rows.append((label, s[0]))
     blind = rows[0][1]["return_mean"]
     fields = f", observation fields {args.obs_fields}" if args.obs_fields else ""
+    fields += "".join(f", {k} {v}" for k, v in env_kwargs.items())
+    fields += ", gSDE" if args.use_sde else ""
     lines = [f"{args.algo.upper()} budget {args.steps} steps, seed {args.seed}, "
              f"{args.eval_seeds} held-out episodes on shuffled {args.layout}{fields}", "",
              "| agent | return (95 % CI) | gap to blind | success | falls |",

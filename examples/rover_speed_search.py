@@ -5,7 +5,16 @@ each commanded speed for several seeds; the table stores the mean return per (ma
 the best speed per material, and the best single ("blind") speed for each layout preset (the
 speed maximising the summed return over the preset's materials, i.e. equal stripe lengths).
 
-    python examples/rover_speed_search.py --seeds 2   # -> policies/scripted/rover_speed_table.json
+Optionally (``--tune-layout sarcevic2023 --tune-seeds N``) the speeds of that preset's
+materials, and its blind speed, are then tuned on the mixed course itself (stripes shuffled
+per seed, seeds 0..N-1; ``compare`` keeps 10000+ for evaluation): on a course the speed is
+rate-limited at every border, so a material's best speed on its own (concrete 2.0 m/s) can
+lose on a course (it enters sand at 2 m/s). Coordinate descent over each material's ``--top``
+best grid speeds, the oracle scheduler's mean course return deciding; the blind speed is the
+best of the grid on the same episodes.
+
+    python examples/rover_speed_search.py --seeds 2 --tune-layout sarcevic2023 --tune-seeds 12
+    # -> policies/scripted/rover_speed_table.json
 """
 
 from __future__ import annotations
@@ -14,6 +23,7 @@ import argparse
 import json
 import os
 import time
+from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import Pool
 
 import numpy as np
@@ -41,10 +51,72 @@ def episode_return(job: tuple[str, float, int]) -> float:
     return total
 
 
+COURSE_STEPS = 6000  # the registered time limit (120 s at 50 Hz)
+
+
+def run_course(job: tuple[dict, dict | None, float, int]) -> float:
+    """One course episode: the oracle scheduler (material under the chassis -> its speed,
+    as ``compare``'s oracle belief) if ``speeds`` is given, else the constant ``blind``."""
+    layout, speeds, blind, seed = job
+    env = RoverEnv(layout=layout)
+    _, info = env.reset(seed=seed)
+    total = 0.0
+    for _ in range(COURSE_STEPS):
+        v = blind if speeds is None else speeds.get(info["terrain"], blind)
+        _, r, term, _, info = env.step(np.array([v / MAX_SPEED, 0.0], np.float32))
+        total += r
+        if term:
+            break
+    return total
+
+
+def tune_on_course(preset: str, grid: dict[str, list[float]], seeds: int, top: int,
+                   workers: int, rounds: int = 2) -> dict:
+    """Coordinate descent of ``preset``'s material speeds on its shuffled course (mean return
+    over seeds 0..seeds-1), and the best single speed on the same episodes."""
+    from terrain_env.experiments.compare import held_out_layout
+
+    layout = held_out_layout(preset)
+    materials = list(layout["materials"])
+    speeds = {m: SPEEDS[int(np.argmax(grid[m]))] for m in materials}
+    cands = {m: [SPEEDS[j] for j in np.argsort(grid[m])[::-1][:top]] for m in materials}
+    cache: dict[tuple, float] = {}
+    with ProcessPoolExecutor(workers) as pool:
+
+        def score(table: dict | None, blind: float) -> float:
+            key = (blind,) if table is None else tuple(sorted(table.items()))
+            if key not in cache:
+                jobs = [(layout, table, blind, s) for s in range(seeds)]
+                cache[key] = float(np.mean(list(pool.map(run_course, jobs))))
+            return cache[key]
+
+        blind_scores = {v: score(None, v) for v in SPEEDS}
+        blind = max(blind_scores, key=blind_scores.get)
+        for _ in range(rounds):
+            changed = False
+            for m in materials:
+                trial = {v: score({**speeds, m: v}, blind) for v in cands[m]}
+                v = max(trial, key=trial.get)
+                changed |= v != speeds[m]
+                speeds[m] = v
+            if not changed:
+                break
+        oracle = score(speeds, blind)
+    return {"layout": preset, "materials": materials, "seeds": seeds, "top": top,
+            "speeds": speeds, "blind": blind, "oracle_return": oracle,
+            "blind_return": blind_scores[blind],
+            "blind_returns": {str(v): r for v, r in blind_scores.items()}}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--tune-layout", default="",
+                    help="tune this preset's material speeds and blind speed on its course")
+    ap.add_argument("--tune-seeds", type=int, default=12)
+    ap.add_argument("--top", type=int, default=5,
+                    help="candidate speeds per material in the course tuning")
     ap.add_argument("--out", default="policies/scripted/rover_speed_table.json")
     args = ap.parse_args()
     t0 = time.time()
@@ -68,8 +140,19 @@ def main() -> None:
         "seeds": args.seeds, "speeds_grid": list(SPEEDS), "returns": grid,
         "speeds": best, "blind": blind_for(MATERIAL_NAMES),
         "blind_by_layout": {k: blind_for(v) for k, v in rover_presets.items()},
-        "wall_s": round(time.time() - t0, 1),
     }
+    command = table["command"]
+    if args.tune_layout:
+        tuned = tune_on_course(args.tune_layout, grid, args.tune_seeds, args.top, args.workers)
+        table["speeds"] = {**best, **tuned["speeds"]}
+        table["tuned_on_course"] = tuned
+        command += (f" --tune-layout {args.tune_layout} --tune-seeds {args.tune_seeds}"
+                    f" --top {args.top}")
+        print(f"tuned on {args.tune_layout} ({args.tune_seeds} seeds): speeds "
+              f"{tuned['speeds']}, blind {tuned['blind']}; oracle {tuned['oracle_return']:.3f}"
+              f" vs blind {tuned['blind_return']:.3f}")
+    table["command"] = command
+    table["wall_s"] = round(time.time() - t0, 1)
     tmp = args.out + ".tmp"
     with open(tmp, "w") as f:
         json.dump(table, f, indent=1)

@@ -28,8 +28,9 @@ ALGOS = ("ppo", "sac")
 
 
 def _env_kwargs(robot: str, belief: Any, layout: str | dict | None,
-                belief_kwargs: dict | None, obs_fields: Sequence[str] | None = None) -> dict:
-    kw: dict = {"belief": belief}
+                belief_kwargs: dict | None, obs_fields: Sequence[str] | None = None,
+                env_kwargs: dict | None = None) -> dict:
+    kw: dict = {**(env_kwargs or {}), "belief": belief}
     if belief_kwargs:
         kw["belief_kwargs"] = belief_kwargs
     if obs_fields is not None:
@@ -41,9 +42,10 @@ def _env_kwargs(robot: str, belief: Any, layout: str | dict | None,
 
 def make_vec(robot: str, belief: Any = "none", n_envs: int = 1, seed: int = 0,
              layout: str | dict | None = None, belief_kwargs: dict | None = None,
-             subprocess: bool = False, obs_fields: Sequence[str] | None = None):
+             subprocess: bool = False, obs_fields: Sequence[str] | None = None,
+             env_kwargs: dict | None = None):
     """SB3 vector env of ``robot`` with the belief (and ``obs_fields``) applied inside each
-    worker."""
+    worker; ``env_kwargs`` go to the robot env (e.g. ``{"action_mode": "speed"}``)."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -53,7 +55,7 @@ def make_vec(robot: str, belief: Any = "none", n_envs: int = 1, seed: int = 0,
         raise ValueError(f"unknown robot {robot!r}; allowed: {list(ENV_IDS)}")
     return make_vec_env(_env_id(robot), n_envs=n_envs, seed=seed,
                         env_kwargs=_env_kwargs(robot, belief, layout, belief_kwargs,
-                                               obs_fields),
+                                               obs_fields, env_kwargs),
                         vec_env_cls=SubprocVecEnv if subprocess else DummyVecEnv)
 
 
@@ -62,13 +64,15 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
           layout: str | dict | None = None, belief_kwargs: dict | None = None,
           normalize: bool = True, checkpoint_every: int = 50_000, subprocess: bool = False,
           algo_kwargs: dict | None = None, tensorboard: bool = True, verbose: int = 0,
-          torch_threads: int | None = 1, obs_fields: Sequence[str] | None = None) -> Path:
+          torch_threads: int | None = 1, obs_fields: Sequence[str] | None = None,
+          env_kwargs: dict | None = None) -> Path:
     """Train ``algo`` for ``steps`` env steps; returns the path of the saved model.
 
     ``torch_threads=1`` by default: for these small MLPs extra threads cost more than they give.
     ``obs_fields``: keep only these fields of the env's observation (``ObservationFields``; the
     belief is appended after them); saved in ``config.json``, so ``compare`` builds its envs
-    the same way.
+    the same way. ``env_kwargs`` (e.g. ``{"action_mode": "speed"}``) go to the robot env and
+    are saved there too.
     """
     import torch
     from stable_baselines3 import PPO, SAC
@@ -87,7 +91,11 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
         torch.set_num_threads(int(torch_threads))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    venv = make_vec(robot, belief, n_envs, seed, layout, belief_kwargs, subprocess, obs_fields)
+    reserved = {"belief", "belief_kwargs", "obs_fields", "layout"} & set(env_kwargs or {})
+    if reserved:
+        raise ValueError(f"env_kwargs {sorted(reserved)} have their own arguments of train()")
+    venv = make_vec(robot, belief, n_envs, seed, layout, belief_kwargs, subprocess, obs_fields,
+                    env_kwargs)
     if normalize:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0)
     kw: dict = {"seed": seed, "verbose": verbose, "device": "cpu",
@@ -104,13 +112,32 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
     path = out / "model.zip"
     model.save(path)
     if normalize:
-        venv.save(str(out / "vecnormalize.pkl"))
+        venv.save(str(out / "vecnormalize.pkl"))  # SB3's format, to resume training
+        save_normalization(venv, out)
     config = {"robot": robot, "belief": belief if isinstance(belief, str) else repr(belief),
               "belief_kwargs": belief_kwargs or {}, "steps": int(steps), "seed": seed,
               "algo": algo, "n_envs": n_envs, "layout": layout, "normalize": normalize,
-              "obs_fields": None if obs_fields is None else list(obs_fields)}
+              "obs_fields": None if obs_fields is None else list(obs_fields),
+              "env_kwargs": dict(env_kwargs or {}), "algo_kwargs": {**kw, **(algo_kwargs or {})}}
     write_atomic(out / "config.json", json.dumps(config, indent=1, default=str))
     venv.close()
+    return path
+
+
+NORMALIZATION_FILE = "obs_normalization.json"
+
+
+def save_normalization(vec_normalize, directory: str | os.PathLike) -> Path:
+    """Write a ``VecNormalize``'s observation statistics as JSON (what :func:`load_policy`
+    reads: no pickle, so a model folder from someone else cannot run code when loaded)."""
+    from terrain_env.experiments.files import write_atomic
+
+    rms = vec_normalize.obs_rms
+    stats = {"mean": np.asarray(rms.mean, float).tolist(),
+             "var": np.asarray(rms.var, float).tolist(),
+             "clip_obs": float(vec_normalize.clip_obs), "epsilon": float(vec_normalize.epsilon)}
+    path = Path(directory) / NORMALIZATION_FILE
+    write_atomic(path, json.dumps(stats))
     return path
 
 
@@ -122,42 +149,38 @@ def model_config(path: str | os.PathLike) -> dict:
 
 def load_policy(path: str | os.PathLike, observation_space=None) -> Callable[[np.ndarray],
                                                                               np.ndarray]:
-    """Deterministic ``obs -> action`` of a saved model, with its ``vecnormalize.pkl`` if any.
+    """Deterministic ``obs -> action`` of a saved model, with its ``obs_normalization.json``
+    if any (``vecnormalize.pkl`` is never unpickled: :func:`save_normalization` converts one
+    you trust).
 
     ``observation_space`` (the env's) is checked against the model's, so a model trained
     blind cannot silently read a belief it never saw (or the reverse).
     """
-    import pickle
-
-    from stable_baselines3 import PPO, SAC
+    from policies.safe_load import load_sb3, saved_algo, saved_observation_shape
 
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"no model file at {path}")
-    cfg = model_config(path)
-    algo = cfg.get("algo", "ppo") if cfg else None
-    classes = {"ppo": [PPO], "sac": [SAC], None: [PPO, SAC]}[algo]
-    model, err = None, None
-    for cls in classes:
-        try:
-            model = cls.load(path, device="cpu")
-            break
-        except Exception as e:  # noqa: BLE001 (try the other algorithm)
-            err = e
-    if model is None:
-        raise ValueError(f"{path} is not a PPO/SAC model: {err}")
-    if observation_space is not None and model.observation_space.shape != \
-            observation_space.shape:
-        raise ValueError(f"model {path} reads observations of shape "
-                         f"{model.observation_space.shape}; the env gives "
+    shape = saved_observation_shape(path)
+    if observation_space is not None and shape != observation_space.shape:
+        raise ValueError(f"model {path} reads observations of shape {shape}; the env gives "
                          f"{observation_space.shape} (trained with another belief mode?)")
-    norm = path.parent / "vecnormalize.pkl"
+    model = load_sb3(path, model_config(path).get("algo") or saved_algo(path))
+    norm = path.parent / NORMALIZATION_FILE
     mean = var = None
     clip, eps = 10.0, 1e-8
-    if norm.exists():
-        with open(norm, "rb") as f:
-            vn = pickle.load(f)
-        mean, var, clip, eps = vn.obs_rms.mean, vn.obs_rms.var, vn.clip_obs, vn.epsilon
+    if norm.is_file():
+        stats = json.loads(norm.read_text())
+        mean, var = np.asarray(stats["mean"]), np.asarray(stats["var"])
+        clip, eps = float(stats["clip_obs"]), float(stats["epsilon"])
+        if mean.shape != model.observation_space.shape:
+            raise ValueError(f"{norm} holds statistics of shape {mean.shape}; the model reads "
+                             f"{model.observation_space.shape}")
+    elif (path.parent / "vecnormalize.pkl").exists():
+        raise ValueError(f"{path.parent} has vecnormalize.pkl but no {NORMALIZATION_FILE}: "
+                         "pickles are not loaded (they can run code). If you trust it, convert "
+                         "it once: policies.rl.save_normalization(VecNormalize.load(pkl, venv), "
+                         "folder)")
 
     def policy(obs: np.ndarray) -> np.ndarray:
         o = np.asarray(obs, np.float32)

@@ -78,7 +78,8 @@ def _train_policy(args: argparse.Namespace) -> None:
         belief = belief.split(":", 1)[1]
     path = train(args.robot, belief, args.steps, args.seed, args.out, args.algo, args.n_envs,
                  args.layout, subprocess=args.subprocess, verbose=1,
-                 obs_fields=args.obs_fields.split(",") if args.obs_fields else None)
+                 obs_fields=args.obs_fields.split(",") if args.obs_fields else None,
+                 env_kwargs={"action_mode": args.action_mode} if args.action_mode else None)
     print(f"model -> {path}")
 
 
@@ -171,6 +172,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--obs-fields", default=None,
                    help="keep only these observation fields (comma-separated names of the "
                         "env's observation_structure); the belief is appended after them")
+    r.add_argument("--action-mode", default=None,
+                   help="the env's action_mode (rover: velocity, speed, wheels; quadruped: "
+                        "gait, joints); default: the env's")
     r.add_argument("--out", required=True)
     r.set_defaults(func=_train_policy)
 

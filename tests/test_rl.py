@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -77,6 +79,23 @@ def test_obs_fields_model_is_evaluated_with_its_fields(tmp_path) -> None:
     assert s[0]["n"] == 1 and np.isfinite(s[0]["return_mean"])
 
 
+def test_env_kwargs_are_saved_and_used_by_compare(tmp_path) -> None:
+    from stable_baselines3 import PPO
+
+    from policies.rl import model_config, train
+    from terrain_env.experiments.compare import compare
+
+    path = train("rover", "oracle", 256, seed=2, out=tmp_path / "p", n_envs=1, layout=SHORT,
+                 algo_kwargs=FAST, tensorboard=False, env_kwargs={"action_mode": "speed"})
+    assert model_config(path)["env_kwargs"] == {"action_mode": "speed"}
+    assert PPO.load(path).action_space.shape == (1,)
+    s = compare("rover", str(path), "oracle", [SHORT], 1, tmp_path / "c", max_steps=30,
+                progress=False, plots=False)  # builds a speed-mode env for it
+    assert s[0]["n"] == 1 and np.isfinite(s[0]["return_mean"])
+    with pytest.raises(ValueError, match="own arguments"):
+        train("rover", "oracle", 10, out=tmp_path / "q", env_kwargs={"obs_fields": ["x"]})
+
+
 def test_ppo_is_deterministic_for_a_seed(tmp_path) -> None:
     from stable_baselines3 import PPO
 
@@ -97,3 +116,40 @@ def test_bad_rl_arguments(tmp_path) -> None:
         train("rover", "none", 10, out=tmp_path, algo="dqn")
     with pytest.raises(ValueError, match="unknown robot 'tank'"):
         train("tank", "none", 10, out=tmp_path)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_models_load_without_unpickling(algo: str, tmp_path, monkeypatch) -> None:
+    """load_policy rebuilds what SB3 pickles (spaces, policy class, schedules) and reads the
+    normalisation from JSON: it works with every unpickler disabled, and acts like SB3's load."""
+    import pickle
+
+    import cloudpickle
+    from stable_baselines3 import PPO, SAC
+
+    from policies.rl import load_policy, train
+    from terrain_env.envs.factory import make_rover
+
+    kw = FAST if algo == "ppo" else {"learning_starts": 64, "buffer_size": 1000,
+                                     "batch_size": 32}
+    path = train("rover", "oracle", 200, seed=5, out=tmp_path / "p", algo=algo, n_envs=1,
+                 layout=SHORT, algo_kwargs=kw, tensorboard=False)
+    env = make_rover(layout=SHORT, belief="oracle")
+    obs = np.stack([env.reset(seed=s)[0] for s in range(4)])
+    reference = (PPO if algo == "ppo" else SAC).load(path, device="cpu")
+    stats = json.loads((tmp_path / "p" / "obs_normalization.json").read_text())
+    normed = np.clip((obs - stats["mean"]) / np.sqrt(np.add(stats["var"], stats["epsilon"])),
+                     -10, 10).astype(np.float32)
+
+    def refuse(*a, **k):
+        raise AssertionError("unpickled")
+
+    monkeypatch.setattr(pickle, "load", refuse)
+    monkeypatch.setattr(pickle, "loads", refuse)
+    monkeypatch.setattr(cloudpickle, "loads", refuse)
+    policy = load_policy(path, env.observation_space)
+    for o, n in zip(obs, normed, strict=True):
+        assert np.array_equal(policy(o), reference.predict(n, deterministic=True)[0])
+    (tmp_path / "p" / "obs_normalization.json").unlink()
+    with pytest.raises(ValueError, match="pickles are not loaded"):
+        load_policy(path, env.observation_space)

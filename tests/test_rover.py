@@ -190,6 +190,22 @@ def test_wheels_mode_and_render_rgb_array():
     env.close()
 
 
+def test_speed_mode_is_velocity_mode_without_yaw():
+    """action_mode='speed': a in [-1, 1] -> (a + 1) / 2 x max speed, steering by the lane
+    assist only: the same trajectory as velocity mode at that speed with a zero yaw action."""
+    a, b = RoverEnv(layout=SHORT, action_mode="speed"), RoverEnv(layout=SHORT)
+    assert a.action_space.shape == (1,)
+    oa, _ = a.reset(seed=4)
+    ob, _ = b.reset(seed=4)
+    for t in range(60):
+        u = -0.6 + 0.02 * t
+        oa, ra, *_ = a.step(np.array([u], np.float32))
+        ob, rb, *_ = b.step(np.array([(u + 1) / 2, 0.0], np.float32))
+        assert np.array_equal(oa, ob) and ra == rb
+    with pytest.raises(ValueError, match="lane_assist=False"):
+        RoverEnv(layout=SHORT, action_mode="speed", lane_assist=False)
+
+
 def test_small_rover_variant_runs_and_differs():
     env = RoverEnv(layout=SHORT, robot="small")
     obs, info = env.reset(seed=0)

@@ -53,3 +53,6 @@ def test_blind_speed_is_the_best_single_speed_for_the_course_mix():
     assert blind_speed(table, ["a", "b"]) == 0.5  # 3.0 vs -2.0 summed
     assert blind_speed(table, ["a"]) == 1.0
     assert blind_speed(table) == 0.7
+    tuned = {**table, "tuned_on_course": {"materials": ["b", "a"], "blind": 1.0}}
+    assert blind_speed(tuned, ["a", "b"]) == 1.0  # tuned on exactly this mix: its blind speed
+    assert blind_speed(tuned, ["a"]) == 1.0 and blind_speed(tuned, ["b"]) == 0.5

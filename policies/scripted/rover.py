@@ -2,7 +2,9 @@
 
 The table (``rover_speed_table.json``, written by ``examples/rover_speed_search.py``) holds the
 best constant speed per material from a grid search on single-material courses, and the best
-single ("blind") speed over the course mix. Steering is the env's lane assist, so the action's
+single ("blind") speed over the course mix; a preset's materials and blind speed may be tuned
+on that preset's course instead (``tuned_on_course``: rate-limited speed changes at borders
+move the optimum). Steering is the env's lane assist, so the action's
 yaw part is 0. Belief modes: ``argmax`` (speed of the most likely terrain), ``expected``
 (probability-weighted speed), ``cautious`` (the slowest speed among terrains with probability
 >= ``threshold``: a costly confusion, ice taken for concrete, is avoided at the price of speed).
@@ -33,7 +35,11 @@ def load_speed_table(table: dict | str | Path | None = None) -> dict:
 
 
 def blind_speed(table: dict, materials: Sequence[str] | None = None) -> float:
-    """Best single speed: for ``materials`` (equal shares) from the grid, else the table's."""
+    """Best single speed: the course-tuned one if the table was tuned on exactly this material
+    mix, else for ``materials`` (equal shares) from the grid, else the table's."""
+    tuned = table.get("tuned_on_course")
+    if tuned and materials is not None and sorted(materials) == sorted(tuned["materials"]):
+        return float(tuned["blind"])
     grid, speeds = table.get("returns"), table.get("speeds_grid")
     if materials is None or not grid or not speeds or any(m not in grid for m in materials):
         return float(table["blind"])

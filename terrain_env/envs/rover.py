@@ -33,7 +33,7 @@ TASKS = ("traverse",)
 OBS_BOUND = 1000.0
 _REWARD_KEYS = {k: f"reward_{k}" for k in
                 ("progress", "vibration", "energy", "slip", "lane", "failure")}
-ACTION_MODES = ("velocity", "wheels")
+ACTION_MODES = ("velocity", "speed", "wheels")
 
 # name -> width, in order: the observation vector (observation_structure gives the slices)
 OBS_FIELDS = (
@@ -55,8 +55,12 @@ class RoverEnv(TerrainEnv):
 
     **Action** (``action_mode="velocity"``, default): Box(-1, 1, (2,)), normalised forward
     speed (x 2 m/s, rate-limited to +1.0 / -1.5 m/s^2) and yaw rate (x 2 rad/s; added to the
-    lane-keeping law when ``lane_assist``). ``action_mode="wheels"``: Box(-1, 1, (2,)), left
-    and right wheel speeds (x 2 m/s), no assist.
+    lane-keeping law when ``lane_assist``). ``action_mode="speed"``: Box(-1, 1, (1,)), forward
+    speed only, mapped to [0, 2 m/s] ((a + 1) / 2 x 2 m/s, same rate limits); the lane assist
+    steers. This is the scripted speed scheduler's problem, for RL agents: a zero action drives
+    at 1 m/s, so exploration starts moving, and yaw noise cannot throw the rover off the lane.
+    ``action_mode="wheels"``: Box(-1, 1, (2,)), left and right wheel speeds (x 2 m/s), no
+    assist.
 
     **Observation**: float32 vector, fields in ``observation_structure`` (see ``OBS_FIELDS``),
     computed from the noisy sensor stream plus the lane offset/heading from localisation.
@@ -105,13 +109,17 @@ class RoverEnv(TerrainEnv):
         self.robot = rover.get_rover(robot)
         self.robot_xml = self.robot.asset
         self.action_mode = action_mode
-        self.lane_assist = bool(lane_assist) and action_mode == "velocity"
+        if action_mode == "speed" and not lane_assist:
+            raise ValueError("action_mode='speed' steers with the lane assist; lane_assist=False "
+                             "is allowed with action_mode 'velocity' or 'wheels'")
+        self.lane_assist = bool(lane_assist) and action_mode in ("velocity", "speed")
         if isinstance(task_config, dict):
             task_config = TraverseConfig(**task_config)
         self.task_config = task_config or TraverseConfig()
         super().__init__(layout, frame_skip, sensor_noise, noise_overrides, texture_seed,
                          render_mode, width, height)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        n_act = 1 if action_mode == "speed" else 2
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
         self.observation_structure: dict[str, slice] = {}
         start = 0
         for name, width_ in OBS_FIELDS:
@@ -190,12 +198,14 @@ class RoverEnv(TerrainEnv):
         a = self._check_action(action)
         d, cfg, dt, rob = self.data, self.task_config, self.dt, self.robot
         x_before = float(d.qpos[0])
-        if self.action_mode == "velocity":
+        if self.action_mode != "wheels":
             target = float(a[0]) * rob.max_speed
+            if self.action_mode == "speed":
+                target = 0.5 * (target + rob.max_speed)
             scale = rob.max_speed / rover.MAX_SPEED  # rate limits scale with the robot
             self._v_cmd += min(max(target - self._v_cmd, -rover.DECEL_LIMIT * scale * dt),
                                rover.ACCEL_LIMIT * scale * dt)
-            yaw_rate = float(a[1]) * rob.max_yaw_rate
+            yaw_rate = float(a[1]) * rob.max_yaw_rate if self.action_mode == "velocity" else 0.0
             if self.lane_assist:  # lane errors of the current state, cached by the last step
                 yaw_rate += stanley_yaw_rate(*self._lane, self._v_cmd) + self._v_cmd * \
                     lane_curvature(self.task_config, float(d.qpos[0]))

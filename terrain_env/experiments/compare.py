@@ -140,14 +140,16 @@ class ModelController:
 
 # -- episodes ----------------------------------------------------------------------------------
 def _make_env(robot: str, layout: dict, mode: BeliefMode, extra: dict,
-              max_steps: int | None = None, obs_fields: list[str] | None = None):
+              max_steps: int | None = None, obs_fields: list[str] | None = None,
+              env_kwargs: dict | None = None):
     from gymnasium.wrappers import TimeLimit
 
     from terrain_env.envs.factory import make_quadruped, make_rover
 
     make = make_rover if robot == "rover" else make_quadruped
     kw = {**extra, **mode.kwargs} if mode.source in ("oracle", "uniform") else mode.kwargs
-    env = make(layout=layout, belief=mode.source, belief_kwargs=kw, obs_fields=obs_fields)
+    env = make(layout=layout, belief=mode.source, belief_kwargs=kw, obs_fields=obs_fields,
+               **(env_kwargs or {}))
     import gymnasium as gym
 
     import terrain_env  # noqa: F401  (registers the ids)
@@ -159,12 +161,13 @@ def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, co
                 seed: int, oracle_kw: dict, rover_mode: str = "argmax",
                 record: bool = False, max_steps: int | None = None) -> dict:
     """One episode -> a row of ``episodes.csv`` (and the trace for the plots if ``record``)."""
-    fields = None
-    if controller != "scripted":  # the observation fields the model was trained on
+    cfg: dict = {}
+    if controller != "scripted":  # the observation fields and env options it was trained with
         from policies.rl import model_config
 
-        fields = model_config(controller).get("obs_fields")
-    env = _make_env(robot, layout, mode, oracle_kw, max_steps, fields)
+        cfg = model_config(controller)
+    env = _make_env(robot, layout, mode, oracle_kw, max_steps, cfg.get("obs_fields"),
+                    cfg.get("env_kwargs"))
     base = env.unwrapped
     if controller == "scripted":
         ctrl = ScriptedController(robot, env, mode.label in BLIND_MODES, rover_mode)
