@@ -79,7 +79,9 @@ def _train_policy(args: argparse.Namespace) -> None:
     path = train(args.robot, belief, args.steps, args.seed, args.out, args.algo, args.n_envs,
                  args.layout, subprocess=args.subprocess, verbose=1,
                  obs_fields=args.obs_fields.split(",") if args.obs_fields else None,
-                 env_kwargs={"action_mode": args.action_mode} if args.action_mode else None)
+                 env_kwargs={k: v for k, v in (("action_mode", args.action_mode),
+                                               ("frame_skip", args.frame_skip)) if v} or None,
+                 algo_kwargs={"use_sde": True} if args.use_sde else None)
     print(f"model -> {path}")
 
 
@@ -175,6 +177,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--action-mode", default=None,
                    help="the env's action_mode (rover: velocity, speed, wheels; quadruped: "
                         "gait, joints); default: the env's")
+    r.add_argument("--frame-skip", type=int, default=None,
+                   help="physics steps per decision (default: the env's; rover 8 = 50 Hz)")
+    r.add_argument("--use-sde", action="store_true",
+                   help="explore with gSDE (state-dependent noise; PPO and SAC)")
     r.add_argument("--out", required=True)
     r.set_defaults(func=_train_policy)
 

@@ -153,3 +153,15 @@ def test_models_load_without_unpickling(algo: str, tmp_path, monkeypatch) -> Non
     (tmp_path / "p" / "obs_normalization.json").unlink()
     with pytest.raises(ValueError, match="pickles are not loaded"):
         load_policy(path, env.observation_space)
+
+
+def test_train_policy_cli_saves_env_and_algo_options(tmp_path) -> None:
+    from policies.rl import model_config
+    from terrain_env.cli import main
+
+    main(["train-policy", "--robot", "rover", "--belief", "oracle", "--steps", "64",
+          "--n-envs", "1", "--layout", "flat", "--action-mode", "speed", "--frame-skip", "16",
+          "--use-sde", "--out", str(tmp_path)])
+    cfg = model_config(tmp_path / "model.zip")
+    assert cfg["env_kwargs"] == {"action_mode": "speed", "frame_skip": 16}
+    assert cfg["algo_kwargs"]["use_sde"] is True
