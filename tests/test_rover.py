@@ -217,3 +217,17 @@ def test_small_rover_variant_runs_and_differs():
     assert 0.3 < info["speed"] < 0.7
     with pytest.raises(ValueError, match="unknown rover 'tank'"):
         RoverEnv(layout=SHORT, robot="tank")
+
+
+def test_time_limit_keeps_its_seconds_with_another_frame_skip():
+    from policies.rl import make_vec
+    from terrain_env.envs.factory import time_limit_steps
+
+    assert time_limit_steps("terrain_env/Rover-v0") == 6000  # 120 s at 50 Hz
+    assert time_limit_steps("terrain_env/Rover-v0", 16) == 3000
+    assert time_limit_steps("terrain_env/Quadruped-v0", 16) == 750
+    with pytest.raises(ValueError, match="frame_skip must be >= 1, got 0"):
+        time_limit_steps("terrain_env/Rover-v0", 0)
+    venv = make_vec("rover", env_kwargs={"frame_skip": 16}, layout=SHORT)
+    assert venv.envs[0].spec.max_episode_steps == 3000
+    venv.close()

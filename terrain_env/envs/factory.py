@@ -6,6 +6,10 @@ the time limit and the env checker see the belief too). ``belief=None`` (default
 bare env; ``belief_kwargs`` go to ``TerrainBelief`` (window_s, hop_s, smoothing, classes).
 ``obs_fields=[...]`` keeps only those fields of the env's own observation
 (``ObservationFields``, below the belief: a belief is appended after them).
+
+The registered time limits are env steps at the default ``frame_skip`` (rover 6000 = 120 s,
+quadruped 1500 = 30 s); with another ``frame_skip`` pass ``max_episode_steps`` to keep the
+same seconds (:func:`time_limit_steps` computes it; ``compare`` and ``policies.rl`` do so).
 """
 
 from __future__ import annotations
@@ -34,6 +38,25 @@ def wrap_belief(env: gym.Env, belief: Any = None, belief_kwargs: dict | None = N
     from terrain_env.wrappers.belief import TerrainBelief
 
     return TerrainBelief(env, belief, **(belief_kwargs or {}))
+
+
+def time_limit_steps(env_id: str, frame_skip: int | None = None) -> int:
+    """The registered time limit of ``env_id`` in steps of ``frame_skip`` (same seconds)."""
+    import inspect
+
+    from gymnasium.envs.registration import load_env_creator
+
+    import terrain_env  # noqa: F401  (registers the ids)
+
+    spec = gym.spec(env_id)
+    if frame_skip is None:
+        return int(spec.max_episode_steps)
+    if int(frame_skip) < 1:
+        raise ValueError(f"frame_skip must be >= 1, got {frame_skip!r}")
+    cls = {"terrain_env/Rover-v0": "terrain_env.envs.rover:RoverEnv",
+           "terrain_env/Quadruped-v0": "terrain_env.envs.quadruped:QuadrupedEnv"}[spec.id]
+    default = inspect.signature(load_env_creator(cls)).parameters["frame_skip"].default
+    return max(1, round(spec.max_episode_steps * default / int(frame_skip)))
 
 
 def make_rover(belief: Any = None, belief_kwargs: dict | None = None,

@@ -144,17 +144,16 @@ def _make_env(robot: str, layout: dict, mode: BeliefMode, extra: dict,
               env_kwargs: dict | None = None):
     from gymnasium.wrappers import TimeLimit
 
-    from terrain_env.envs.factory import make_quadruped, make_rover
+    from terrain_env.envs.factory import make_quadruped, make_rover, time_limit_steps
 
     make = make_rover if robot == "rover" else make_quadruped
     kw = {**extra, **mode.kwargs} if mode.source in ("oracle", "uniform") else mode.kwargs
+    env_kwargs = dict(env_kwargs or {})
+    max_steps = max_steps or env_kwargs.pop("max_episode_steps", None)
     env = make(layout=layout, belief=mode.source, belief_kwargs=kw, obs_fields=obs_fields,
-               **(env_kwargs or {}))
-    import gymnasium as gym
-
-    import terrain_env  # noqa: F401  (registers the ids)
-
-    return TimeLimit(env, max_steps or gym.spec(ENV_IDS[robot]).max_episode_steps)
+               **env_kwargs)
+    return TimeLimit(env, max_steps or time_limit_steps(ENV_IDS[robot],
+                                                        env_kwargs.get("frame_skip")))
 
 
 def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, controller: str,
