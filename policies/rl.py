@@ -119,6 +119,8 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
         venv.save(str(out / "vecnormalize.pkl"))  # SB3's format, to resume training
         save_normalization(venv, out)
     config = {"robot": robot, "belief": belief if isinstance(belief, str) else repr(belief),
+              "belief_classes": _belief_classes(robot, belief, layout, belief_kwargs,
+                                                obs_fields, env_kwargs),
               "belief_kwargs": belief_kwargs or {}, "steps": int(steps), "seed": seed,
               "algo": algo, "n_envs": n_envs, "layout": layout, "normalize": normalize,
               "obs_fields": None if obs_fields is None else list(obs_fields),
@@ -145,20 +147,53 @@ def save_normalization(vec_normalize, directory: str | os.PathLike) -> Path:
     return path
 
 
+def _belief_classes(robot: str, belief: Any, layout, belief_kwargs, obs_fields,
+                    env_kwargs) -> list[str]:
+    """The names of the belief entries the agent saw, in order (saved so that an evaluation
+    with another source, e.g. a classifier after oracle training, can line them up)."""
+    import gymnasium as gym
+
+    from terrain_env.wrappers.belief import find_belief
+
+    kw = _env_kwargs(robot, belief, layout, belief_kwargs, obs_fields, env_kwargs)
+    kw.pop("max_episode_steps", None)
+    env = gym.make(ENV_IDS[robot], **kw)
+    wrapper = find_belief(env)
+    classes = list(wrapper.belief_classes) if wrapper is not None else []
+    env.close()
+    return classes
+
+
+def _belief_permutation(path, trained: Sequence[str] | None,
+                        given: Sequence[str] | None) -> np.ndarray | None:
+    """Index that reorders the env's belief entries into the trained order (None: same)."""
+    if not trained or given is None or list(given) == list(trained):
+        return None
+    if sorted(given) != sorted(trained):
+        raise ValueError(f"model {path} was trained with belief classes {list(trained)}; the "
+                         f"env's belief has {list(given)}")
+    return np.array([list(given).index(c) for c in trained])
+
+
 def model_config(path: str | os.PathLike) -> dict:
     """The ``config.json`` saved beside a model by :func:`train` (``{}`` if there is none)."""
     cfg = Path(path).parent / "config.json"
     return json.loads(cfg.read_text()) if cfg.is_file() else {}
 
 
-def load_policy(path: str | os.PathLike, observation_space=None) -> Callable[[np.ndarray],
-                                                                              np.ndarray]:
+def load_policy(path: str | os.PathLike, observation_space=None,
+                belief_classes: Sequence[str] | None = None,
+                belief_slice: slice | None = None) -> Callable[[np.ndarray], np.ndarray]:
     """Deterministic ``obs -> action`` of a saved model, with its ``obs_normalization.json``
     if any (``vecnormalize.pkl`` is never unpickled: :func:`save_normalization` converts one
     you trust).
 
     ``observation_space`` (the env's) is checked against the model's, so a model trained
-    blind cannot silently read a belief it never saw (or the reverse).
+    blind cannot silently read a belief it never saw (or the reverse). ``belief_classes`` and
+    ``belief_slice`` (the env's ``TerrainBelief.belief_classes`` and
+    ``observation_structure["belief"]``) are lined up with the classes the model was trained
+    on: the same names in another order are permuted (an oracle over the layout's order, a
+    classifier over its sorted classes), other names raise.
     """
     from policies.safe_load import load_sb3, saved_algo, saved_observation_shape
 
@@ -169,7 +204,9 @@ def load_policy(path: str | os.PathLike, observation_space=None) -> Callable[[np
     if observation_space is not None and shape != observation_space.shape:
         raise ValueError(f"model {path} reads observations of shape {shape}; the env gives "
                          f"{observation_space.shape} (trained with another belief mode?)")
-    model = load_sb3(path, model_config(path).get("algo") or saved_algo(path))
+    cfg = model_config(path)
+    model = load_sb3(path, cfg.get("algo") or saved_algo(path))
+    perm = _belief_permutation(path, cfg.get("belief_classes"), belief_classes)
     norm = path.parent / NORMALIZATION_FILE
     mean = var = None
     clip, eps = 10.0, 1e-8
@@ -188,6 +225,9 @@ def load_policy(path: str | os.PathLike, observation_space=None) -> Callable[[np
 
     def policy(obs: np.ndarray) -> np.ndarray:
         o = np.asarray(obs, np.float32)
+        if perm is not None:
+            o = o.copy()
+            o[..., belief_slice] = o[..., belief_slice][..., perm]
         if mean is not None:
             o = np.clip((o - mean) / np.sqrt(var + eps), -clip, clip).astype(np.float32)
         action, _ = model.predict(o, deterministic=True)

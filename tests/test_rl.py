@@ -165,3 +165,27 @@ def test_train_policy_cli_saves_env_and_algo_options(tmp_path) -> None:
     cfg = model_config(tmp_path / "model.zip")
     assert cfg["env_kwargs"] == {"action_mode": "speed", "frame_skip": 16}
     assert cfg["algo_kwargs"]["use_sde"] is True
+
+
+def test_belief_classes_are_lined_up_at_evaluation(model_path: str, tmp_path) -> None:
+    """An oracle-trained agent evaluated with a classifier's belief (sorted classes, while the
+    oracle follows the layout's order) reads each class where it was trained to."""
+    from policies.rl import load_policy, model_config, train
+    from terrain_env.envs.factory import make_rover
+    from terrain_env.wrappers import find_belief
+
+    path = train("rover", "oracle", 256, seed=2, out=tmp_path / "p", n_envs=1, layout=SHORT,
+                 algo_kwargs=FAST, tensorboard=False)
+    assert model_config(path)["belief_classes"] == SHORT["materials"]  # concrete, sand, grass
+    env = make_rover(layout=SHORT, belief="oracle", belief_kwargs={"classes": sorted(
+        SHORT["materials"])})
+    w = find_belief(env)
+    sl = w.observation_structure["belief"]
+    same_order = load_policy(path, env.observation_space)
+    lined_up = load_policy(path, env.observation_space, w.belief_classes, sl)
+    obs, _ = env.reset(seed=0)
+    trained_view = obs.copy()
+    trained_view[sl] = obs[sl][[0, 2, 1]]  # sorted (concrete, grass, sand) -> trained order
+    assert np.array_equal(lined_up(obs), same_order(trained_view))
+    with pytest.raises(ValueError, match="trained with belief classes"):
+        load_policy(path, env.observation_space, ["concrete", "ice", "sand"], sl)

@@ -132,7 +132,10 @@ class ModelController:
     def __init__(self, path: str, env):
         from policies.rl import load_policy
 
-        self.policy = load_policy(path, env.observation_space)
+        wrapper = find_belief(env)
+        classes = wrapper.belief_classes if wrapper is not None else None
+        sl = wrapper.observation_structure.get("belief") if wrapper is not None else None
+        self.policy = load_policy(path, env.observation_space, classes, sl)
 
     def act(self, obs: np.ndarray, info: dict) -> np.ndarray:
         return self.policy(obs)
