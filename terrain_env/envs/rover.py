@@ -60,7 +60,9 @@ class RoverEnv(TerrainEnv):
     steers. This is the scripted speed scheduler's problem, for RL agents: a zero action drives
     at 1 m/s, so exploration starts moving, and yaw noise cannot throw the rover off the lane.
     ``action_mode="wheels"``: Box(-1, 1, (2,)), left and right wheel speeds (x 2 m/s), no
-    assist.
+    assist. The lane assist and the yaw loop run once per control step: up to ``frame_skip``
+    24 (16.7 Hz) they hold the lane (a constant 0.8 m/s on ``sarcevic2023`` returns 12.8 /
+    12.7 / 12.5 at 8 / 16 / 24), at 40 (10 Hz) the rover weaves (-34.8).
 
     **Observation**: float32 vector, fields in ``observation_structure`` (see ``OBS_FIELDS``),
     computed from the noisy sensor stream plus the lane offset/heading from localisation.
