@@ -44,18 +44,17 @@ def time_limit_steps(env_id: str, frame_skip: int | None = None) -> int:
     """The registered time limit of ``env_id`` in steps of ``frame_skip`` (same seconds)."""
     import inspect
 
-    from gymnasium.envs.registration import load_env_creator
-
     import terrain_env  # noqa: F401  (registers the ids)
+    from terrain_env.envs.quadruped import QuadrupedEnv
+    from terrain_env.envs.rover import RoverEnv
 
     spec = gym.spec(env_id)
     if frame_skip is None:
         return int(spec.max_episode_steps)
     if int(frame_skip) < 1:
         raise ValueError(f"frame_skip must be >= 1, got {frame_skip!r}")
-    cls = {"terrain_env/Rover-v0": "terrain_env.envs.rover:RoverEnv",
-           "terrain_env/Quadruped-v0": "terrain_env.envs.quadruped:QuadrupedEnv"}[spec.id]
-    default = inspect.signature(load_env_creator(cls)).parameters["frame_skip"].default
+    cls = {"terrain_env/Rover-v0": RoverEnv, "terrain_env/Quadruped-v0": QuadrupedEnv}[spec.id]
+    default = inspect.signature(cls).parameters["frame_skip"].default
     return max(1, round(spec.max_episode_steps * default / int(frame_skip)))
 
 
