@@ -53,8 +53,9 @@ class Args:
     """the env's action_mode (empty: its default); rover ``speed``: the agent sets the speed
     only and the lane assist steers, the scripted scheduler's problem"""
     frame_skip: int = 0
-    """physics steps per agent decision (0: the env's, 8 = 50 Hz on the rover); at 40 (10 Hz)
-    each decision moves the rate-limited speed 5x more, which eases credit assignment"""
+    """physics steps per agent decision (0: the env's, 8 = 50 Hz on the rover); at 24 (16.7 Hz)
+    each decision moves the rate-limited speed 3x more, which eases credit assignment (the lane
+    assist holds the lane up to 24, not at 40)"""
     use_sde: int = 0
     """1: PPO explores with gSDE (state-dependent noise held over a rollout), which makes
     exploration persist through the rate-limited speed"""

@@ -51,17 +51,16 @@ def episode_return(job: tuple[str, float, int]) -> float:
     return total
 
 
-COURSE_STEPS = 6000  # the registered time limit (120 s at 50 Hz)
-
-
 def run_course(job: tuple[dict, dict | None, float, int]) -> float:
     """One course episode: the oracle scheduler (material under the chassis -> its speed,
     as ``compare``'s oracle belief) if ``speeds`` is given, else the constant ``blind``."""
+    from terrain_env.envs.factory import time_limit_steps
+
     layout, speeds, blind, seed = job
     env = RoverEnv(layout=layout)
     _, info = env.reset(seed=seed)
     total = 0.0
-    for _ in range(COURSE_STEPS):
+    for _ in range(time_limit_steps("terrain_env/Rover-v0")):
         v = blind if speeds is None else speeds.get(info["terrain"], blind)
         _, r, term, _, info = env.step(np.array([v / MAX_SPEED, 0.0], np.float32))
         total += r

@@ -195,7 +195,7 @@ def load_policy(path: str | os.PathLike, observation_space=None,
     on: the same names in another order are permuted (an oracle over the layout's order, a
     classifier over its sorted classes), other names raise.
     """
-    from policies.safe_load import load_sb3, saved_algo, saved_observation_shape
+    from policies.safe_load import load_sb3, saved_observation_shape
 
     path = Path(path)
     if not path.is_file():
@@ -205,7 +205,7 @@ def load_policy(path: str | os.PathLike, observation_space=None,
         raise ValueError(f"model {path} reads observations of shape {shape}; the env gives "
                          f"{observation_space.shape} (trained with another belief mode?)")
     cfg = model_config(path)
-    model = load_sb3(path, cfg.get("algo") or saved_algo(path))
+    model = load_sb3(path, cfg.get("algo"))
     perm = _belief_permutation(path, cfg.get("belief_classes"), belief_classes)
     norm = path.parent / NORMALIZATION_FILE
     mean = var = None

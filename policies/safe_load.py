@@ -59,7 +59,11 @@ _POLICY_MODULES = {"ppo": "stable_baselines3.common.policies",
 
 def saved_algo(path: str | os.PathLike) -> str:
     """``"ppo"`` or ``"sac"``, from the module of the model's saved policy class."""
-    module = _data(path).get("policy_class", {}).get("__module__", "")
+    return _algo(_data(path), path)
+
+
+def _algo(data: dict, path) -> str:
+    module = data.get("policy_class", {}).get("__module__", "")
     for algo, m in _POLICY_MODULES.items():
         if module == m:
             return algo
@@ -75,14 +79,19 @@ def _data(path: str | os.PathLike) -> dict:
         raise ValueError(f"{path} is not a stable-baselines3 model zip: {e}") from None
 
 
-def load_sb3(path: str | os.PathLike, algo: str):
-    """``PPO.load`` / ``SAC.load`` of ``path`` on the CPU with every pickled entry replaced."""
+def load_sb3(path: str | os.PathLike, algo: str | None = None):
+    """``PPO.load`` / ``SAC.load`` of ``path`` on the CPU with every pickled entry replaced;
+    ``algo`` None: the one the saved policy class belongs to."""
     from stable_baselines3 import PPO, SAC
 
+    data = _data(path)
+    saved = _algo(data, path)
+    algo = algo or saved
     if algo not in _POLICY_MODULES:
         raise ValueError(f"unknown algo {algo!r}; allowed: {list(_POLICY_MODULES)}")
+    if saved != algo:
+        raise ValueError(f"{path} is a {saved.upper()} model, not {algo.upper()}")
     cls = {"ppo": PPO, "sac": SAC}[algo]
-    data = _data(path)
     pickled = {k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v}
     objects: dict = {k: None for k in _UNUSED}
     # constants (prediction reads none of them; SB3 asserts clip ranges are positive)
@@ -96,6 +105,4 @@ def load_sb3(path: str | os.PathLike, algo: str):
     if left:
         raise ValueError(f"{path} stores pickled {left}; refusing to unpickle them (only "
                          "MlpPolicy models with plain policy_kwargs load safely)")
-    if saved_algo(path) != algo:
-        raise ValueError(f"{path} is a {saved_algo(path).upper()} model, not {algo.upper()}")
     return cls.load(Path(path), device="cpu", custom_objects=objects)
