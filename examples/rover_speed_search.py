@@ -54,7 +54,7 @@ def episode_return(job: tuple[str, float, int]) -> float:
 def run_course(job: tuple[dict, dict | None, float, int]) -> float:
     """One course episode: the oracle scheduler (material under the chassis -> its speed,
     as ``compare``'s oracle belief) if ``speeds`` is given, else the constant ``blind``."""
-    from terrain_env.envs.factory import time_limit_steps
+    from terrain_env.registration import time_limit_steps
 
     layout, speeds, blind, seed = job
     env = RoverEnv(layout=layout)

@@ -32,7 +32,7 @@ def _env_kwargs(robot: str, belief: Any, layout: str | dict | None,
                 env_kwargs: dict | None = None) -> dict:
     kw: dict = {**(env_kwargs or {}), "belief": belief}
     if "frame_skip" in kw and "max_episode_steps" not in kw:  # the same seconds
-        from terrain_env.envs.factory import time_limit_steps
+        from terrain_env.registration import time_limit_steps
 
         kw["max_episode_steps"] = time_limit_steps(ENV_IDS[robot], kw["frame_skip"])
     if belief_kwargs:

@@ -40,7 +40,7 @@ def test_ppo_2000_steps_each_belief(belief: str, model_path: str, tmp_path) -> N
     assert any((tmp_path / "checkpoints").iterdir())
     if belief == "oracle":
         assert any((tmp_path / "tb").iterdir())
-    from terrain_env.envs.factory import make_rover
+    from terrain_env.registration import make_rover
 
     env = make_rover(layout=SHORT, belief=src)
     policy = load_policy(path, env.observation_space)
@@ -51,7 +51,7 @@ def test_ppo_2000_steps_each_belief(belief: str, model_path: str, tmp_path) -> N
 
 def test_model_in_compare_and_shape_check(tmp_path) -> None:
     from policies.rl import load_policy, train
-    from terrain_env.envs.factory import make_rover
+    from terrain_env.registration import make_rover
     from terrain_env.experiments.compare import compare
 
     path = train("rover", "oracle", 512, seed=1, out=tmp_path / "p", n_envs=2, layout=SHORT,
@@ -128,7 +128,7 @@ def test_models_load_without_unpickling(algo: str, tmp_path, monkeypatch) -> Non
     from stable_baselines3 import PPO, SAC
 
     from policies.rl import load_policy, train
-    from terrain_env.envs.factory import make_rover
+    from terrain_env.registration import make_rover
 
     kw = FAST if algo == "ppo" else {"learning_starts": 64, "buffer_size": 1000,
                                      "batch_size": 32}
@@ -171,7 +171,7 @@ def test_belief_classes_are_lined_up_at_evaluation(model_path: str, tmp_path) ->
     """An oracle-trained agent evaluated with a classifier's belief (sorted classes, while the
     oracle follows the layout's order) reads each class where it was trained to."""
     from policies.rl import load_policy, model_config, train
-    from terrain_env.envs.factory import make_rover
+    from terrain_env.registration import make_rover
     from terrain_env.wrappers import find_belief
 
     path = train("rover", "oracle", 256, seed=2, out=tmp_path / "p", n_envs=1, layout=SHORT,

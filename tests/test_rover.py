@@ -221,7 +221,7 @@ def test_small_rover_variant_runs_and_differs():
 
 def test_time_limit_keeps_its_seconds_with_another_frame_skip():
     from policies.rl import make_vec
-    from terrain_env.envs.factory import time_limit_steps
+    from terrain_env.registration import time_limit_steps
 
     assert time_limit_steps("terrain_env/Rover-v0") == 6000  # 120 s at 50 Hz
     assert time_limit_steps("terrain_env/Rover-v0", 16) == 3000

@@ -147,7 +147,7 @@ def _make_env(robot: str, layout: dict, mode: BeliefMode, extra: dict,
               env_kwargs: dict | None = None):
     from gymnasium.wrappers import TimeLimit
 
-    from terrain_env.envs.factory import make_quadruped, make_rover, time_limit_steps
+    from terrain_env.registration import make_quadruped, make_rover, time_limit_steps
 
     make = make_rover if robot == "rover" else make_quadruped
     kw = {**extra, **mode.kwargs} if mode.source in ("oracle", "uniform") else mode.kwargs

@@ -18,6 +18,24 @@ from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
+from gymnasium.envs.registration import register
+
+ROVER_ID = "terrain_env/Rover-v0"
+QUADRUPED_ID = "terrain_env/Quadruped-v0"
+ENV_IDS = (ROVER_ID, QUADRUPED_ID)
+
+
+def register_envs() -> None:
+    """Register the env ids (idempotent: importing ``terrain_env`` twice is harmless)."""
+    if ROVER_ID in gym.registry:
+        return
+    # 120 s: even the slowest scheduled speed finishes a preset course
+    register(id=ROVER_ID, entry_point="terrain_env.registration:make_rover",
+             max_episode_steps=6000)
+    # 30 s, a fixed horizon: the velocity task pays per second, so an episode that ended at the
+    # course's end would pay a slow robot more; presets are long enough not to be finished
+    register(id=QUADRUPED_ID, entry_point="terrain_env.registration:make_quadruped",
+             max_episode_steps=1500)
 
 
 def wrap_belief(env: gym.Env, belief: Any = None, belief_kwargs: dict | None = None,
