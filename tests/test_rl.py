@@ -51,8 +51,8 @@ def test_ppo_2000_steps_each_belief(belief: str, model_path: str, tmp_path) -> N
 
 def test_model_in_compare_and_shape_check(tmp_path) -> None:
     from policies.rl import load_policy, train
-    from terrain_env.registration import make_rover
     from terrain_env.experiments.compare import compare
+    from terrain_env.registration import make_rover
 
     path = train("rover", "oracle", 512, seed=1, out=tmp_path / "p", n_envs=2, layout=SHORT,
                  algo_kwargs=FAST, tensorboard=False)
