@@ -11,6 +11,7 @@ import pytest
 from classifiers import io
 from classifiers.evaluate import train_on_dataset
 from terrain_env.experiments import compare as cmp
+from terrain_env.experiments import summary
 from terrain_env.experiments.collect import collect
 
 SHORT = {"kind": "stripes", "materials": ["concrete", "sand", "grass"], "length_m": 2.0}
@@ -49,39 +50,68 @@ def test_rover_classifier_compare_is_deterministic(tmp_path, monkeypatch) -> Non
     clf, _ = train_on_dataset("sarcevic2023", tmp_path / "d.h5", 0.5,
                               {"hidden_sizes": (5,), "restarts": 1, "max_epochs": 20})
     io.save(clf, tmp_path / "m.safetensors")
-    modes = f"none,classifier:{tmp_path / 'm.safetensors'},oracle"
+    model = tmp_path / "m.safetensors"
     kw = {"progress": False, "plots": False, "max_steps": 150}
-    a = cmp.compare("rover", "scripted", modes, [SHORT], 2, tmp_path / "a", **kw)
-    b = cmp.compare("rover", "scripted", modes, [SHORT], 2, tmp_path / "b", **kw)
-    assert [x["return_mean"] for x in a] == [x["return_mean"] for x in b]
-    s = {x["belief"]: x for x in a}
-    assert 0 < s["classifier"]["online_accuracy"] <= 1
-    assert np.isfinite(s["classifier"]["belief_age_s"])
-    assert s["oracle"]["return_mean"] != s["none"]["return_mean"]
+    a = cmp.compare("rover", "scripted", f"none,classifier:A={model},classifier:{model},oracle",
+                    [SHORT], 2, tmp_path / "a", **kw)
+    b = cmp.compare("rover", "scripted", f"none,classifier:A={model},oracle", [SHORT], 2,
+                    tmp_path / "b", **kw)
+    sa, sb = ({x["belief"]: x for x in s} for s in (a, b))
+    assert list(sa) == ["none", "A", "m", "oracle"]  # named, or after the file stem
+    assert all(sa[k]["return_mean"] == sb[k]["return_mean"] for k in sb)
+    assert sa["A"]["return_mean"] == sa["m"]["return_mean"]  # one model under two names
+    assert {r["belief"] for r in _rows(tmp_path / "a" / "episodes.csv")} == set(sa)
+    assert "| A |" in (tmp_path / "a" / "summary.md").read_text()
+    assert 0 < sa["A"]["online_accuracy"] <= 1
+    assert np.isfinite(sa["A"]["belief_age_s"])
+    assert sa["oracle"]["return_mean"] != sa["none"]["return_mean"]
 
 
 def test_statistics_by_hand() -> None:
     x = np.array([1.0, 2.0, 3.0])  # t(0.975, 2) = 4.302653
-    assert cmp.ci95(x) == pytest.approx(4.302653 * 1.0 / np.sqrt(3), rel=1e-6)
+    assert summary.ci95(x) == pytest.approx(4.302653 * 1.0 / np.sqrt(3), rel=1e-6)
     rows = [{"belief": m, "seed": s, "layout": "l", "return": r, "success": 1, "time_s": 1,
              "vibration": 0, "energy": 0, "falls": 0, "online_accuracy": np.nan,
              "belief_age_s": np.nan}
             for m, rs in (("none", (1, 3)), ("classifier", (2, 5)), ("oracle", (3, 7)))
             for s, r in enumerate(rs)]
-    s = {x["belief"]: x for x in cmp.summarise(rows)}
+    s = {x["belief"]: x for x in summary.summarise(rows)}
     assert s["oracle"]["gap_to_blind"] == 3 and s["classifier"]["gap_to_blind"] == 1.5
     assert s["classifier"]["share_closed"] == pytest.approx(0.5)
     assert s["oracle"]["gain_pct"] == pytest.approx(150.0)
 
 
+def test_belief_names(tmp_path) -> None:
+    (tmp_path / "a=b").mkdir()
+    for f in ("a.safetensors", "b.safetensors", "a=b/c.safetensors"):
+        (tmp_path / f).touch()
+    a, b, c = (tmp_path / f for f in ("a.safetensors", "b.safetensors", "a=b/c.safetensors"))
+    modes = cmp.parse_beliefs(f"none, oracle,classifier:A={a},classifier:{b},classifier:{c}",
+                              window_s=0.5)
+    assert [(m.label, m.source) for m in modes] == [
+        ("none", "none"), ("oracle", "oracle"), ("A", str(a)), ("b", str(b)), ("c", str(c))]
+    assert [m.is_classifier for m in modes] == [False, False, True, True, True]
+    assert modes[2].kwargs == {"smoothing": 0.0, "window_s": 0.5} and modes[0].kwargs == {}
+
+
 @pytest.mark.parametrize(("spec", "match"), [
     ("none,orakel", "unknown belief mode 'orakel'"),
-    ("none,none", "distinct"),
+    ("none,none", r"distinct, got \['none'\]"),
+    (" , ", "no belief mode"),
     ("classifier:/no/such/model.safetensors", "no model file"),
+    ("classifier:A=/no/such/model.safetensors", "no model file at '/no/such"),
+    ("classifier:", "no model path"),
+    ("classifier:A=", "no model path"),
+    ("classifier:=MODEL", "empty name"),
+    ("classifier:oracle=MODEL", "the name 'oracle' is the oracle belief's"),
+    ("classifier:A=MODEL,classifier:A=MODEL", r"distinct, got \['A'\]"),
+    ("classifier:MODEL,classifier:MODEL", r"distinct, got \['m'\]"),
 ])
-def test_bad_beliefs(spec: str, match: str) -> None:
+def test_bad_beliefs(spec: str, match: str, tmp_path) -> None:
+    model = tmp_path / "m.safetensors"
+    model.touch()
     with pytest.raises(ValueError, match=match):
-        cmp.parse_beliefs(spec)
+        cmp.parse_beliefs(spec.replace("MODEL", str(model)))
 
 
 def test_bad_arguments(tmp_path) -> None:

@@ -8,12 +8,13 @@ tuned on; stripe layouts are shuffled, so each seed is a new course order. Write
 return with a 95 % t interval, gap to blind with a paired 95 % interval, share of the
 blind-to-oracle gap closed), ``timeline_<layout>.png`` (belief vs true terrain along the course)
 and ``trajectory_<layout>.png`` (paths over the terrain map, coloured by believed material).
+Rows and plots are labelled by belief name: ``none``, ``uniform``, ``oracle``, or a classifier's
+(``classifier:NAME=PATH``, or the file stem for ``classifier:PATH``), so several classifiers
+share one table. The statistics are in :mod:`terrain_env.experiments.summary`.
 """
 
 from __future__ import annotations
 
-import csv
-import io as _io
 import math
 import multiprocessing as mp
 import os
@@ -26,45 +27,80 @@ from tqdm import tqdm
 
 from classifiers.base import LABEL_NAMES
 from terrain_env.experiments.files import save_figure, write_atomic
+from terrain_env.experiments.summary import BLIND_MODES, ci95, csv_text, markdown, summarise
 from terrain_env.terrain.layout import PRESETS, TerrainLayout
 from terrain_env.wrappers.belief import SOURCES, find_belief
 
 ROBOTS = ("rover", "quadruped")
 ENV_IDS = {"rover": "terrain_env/Rover-v0", "quadruped": "terrain_env/Quadruped-v0"}
-BLIND_MODES = ("none", "uniform")
+SEED_OFFSET = 10_000  # first episode seed: above every collection and tuning seed
+__all__ = ["BLIND_MODES", "SEED_OFFSET", "BeliefMode", "ci95", "compare", "held_out_layout",
+           "markdown", "parse_beliefs", "run_episode", "summarise"]
 FAILURES = ("tipped", "lane_lost", "off_arena", "physics_error", "tilted", "fell_low")
 
 
 @dataclass(frozen=True)
 class BeliefMode:
-    """A belief mode of the comparison: its label in the tables and the wrapper source."""
+    """A belief mode of the comparison: its name (the row label in the tables and plots), the
+    wrapper's source (one of ``SOURCES`` or a classifier's model path) and its options."""
 
     label: str
     source: str
     kwargs: dict = field(default_factory=dict)
 
+    @property
+    def is_classifier(self) -> bool:
+        return self.source not in SOURCES
+
+
+CLASSIFIER = "classifier:"
+
+
+def _classifier_mode(item: str, kwargs: dict) -> BeliefMode:
+    """``classifier:NAME=PATH`` or ``classifier:PATH`` (named after the file stem); a left
+    part holding a path separator is part of the path, not a name."""
+    rest = item[len(CLASSIFIER):]
+    name, sep, path = rest.partition("=")
+    if not sep or "/" in name or os.sep in name:
+        name, path = Path(rest).stem, rest
+    if not path:
+        raise ValueError(f"belief {item!r} has no model path; write classifier:PATH or "
+                         f"classifier:NAME=PATH")
+    if not name:
+        raise ValueError(f"belief {item!r} has an empty name; write classifier:NAME=PATH")
+    if name in SOURCES:
+        raise ValueError(f"belief {item!r}: the name {name!r} is the {name} belief's; "
+                         f"name the classifier otherwise (classifier:NAME=PATH)")
+    if not os.path.isfile(path):
+        raise ValueError(f"belief {item!r}: no model file at {path!r}")
+    return BeliefMode(name, path, kwargs)
+
 
 def parse_beliefs(spec: str | Sequence[str], window_s: float | None = None,
                   hop_s: float | None = None, smoothing: float = 0.0) -> list[BeliefMode]:
-    """``"none,uniform,classifier:PATH,oracle"`` -> modes; errors name the bad entry."""
+    """``"none,uniform,oracle,classifier:A=a.safetensors,classifier:b.safetensors"`` -> modes
+    named ``none, uniform, oracle, A, b``; errors name the bad entry. The classifier options
+    (``window_s``, ``hop_s``, ``smoothing``) apply to every classifier."""
     items = spec.split(",") if isinstance(spec, str) else list(spec)
+    kw = {k: v for k, v in (("smoothing", smoothing), ("window_s", window_s), ("hop_s", hop_s))
+          if v is not None}
     modes: list[BeliefMode] = []
     for item in (s.strip() for s in items if s.strip()):
         if item in SOURCES:
             modes.append(BeliefMode(item, item))
-        elif item.startswith("classifier:"):
-            path = item.split(":", 1)[1]
-            if not os.path.isfile(path):
-                raise ValueError(f"belief {item!r}: no model file at {path!r}")
-            kw = {"smoothing": smoothing, "window_s": window_s, "hop_s": hop_s}
-            modes.append(BeliefMode("classifier", path, {k: v for k, v in kw.items()
-                                                         if v is not None}))
+        elif item.startswith(CLASSIFIER):
+            modes.append(_classifier_mode(item, kw))
         else:
-            raise ValueError(f"unknown belief mode {item!r}; allowed: {list(SOURCES)} or "
-                             f"classifier:PATH")
+            raise ValueError(f"unknown belief mode {item!r}; allowed: {list(SOURCES)}, "
+                             f"classifier:PATH or classifier:NAME=PATH")
+    if not modes:
+        raise ValueError(f"no belief mode in {spec!r}; allowed: {list(SOURCES)}, "
+                         f"classifier:PATH or classifier:NAME=PATH")
     labels = [m.label for m in modes]
-    if len(set(labels)) != len(labels) or not modes:
-        raise ValueError(f"belief modes must be distinct and non-empty, got {labels}")
+    dup = sorted({n for n in labels if labels.count(n) > 1})
+    if dup:
+        raise ValueError(f"belief names must be distinct, got {dup} more than once in "
+                         f"{labels}; name classifiers with classifier:NAME=PATH")
     return modes
 
 
@@ -83,7 +119,7 @@ def held_out_layout(preset: str | dict, stripe_length_m: float | None = None) ->
 def _oracle_classes(modes: Sequence[BeliefMode]) -> dict:
     """Oracle/uniform take a classifier's shape when it is multi-label (like for like)."""
     for m in modes:
-        if m.label == "classifier":
+        if m.is_classifier:
             from classifiers import io
 
             if io.load(m.source).multilabel:
@@ -172,7 +208,7 @@ def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, co
                     cfg.get("env_kwargs"))
     base = env.unwrapped
     if controller == "scripted":
-        ctrl = ScriptedController(robot, env, mode.label in BLIND_MODES, rover_mode)
+        ctrl = ScriptedController(robot, env, mode.source in BLIND_MODES, rover_mode)
     else:
         ctrl = ModelController(controller, env)
     obs, info = env.reset(seed=seed)
@@ -231,69 +267,6 @@ def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, co
 
 def _job(args: tuple) -> dict:
     return run_episode(*args)
-
-
-# -- statistics --------------------------------------------------------------------------------
-def ci95(x: np.ndarray) -> float:
-    """Half-width of the 95 % t confidence interval of the mean (nan below 2 samples)."""
-    from scipy import stats
-
-    x = np.asarray(x, float)
-    if len(x) < 2:
-        return float("nan")
-    return float(stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
-
-
-def summarise(rows: list[dict]) -> list[dict]:
-    """Per belief mode: means, CIs, gap to blind (paired by layout and seed), share closed."""
-    modes = list(dict.fromkeys(r["belief"] for r in rows))
-    by = {m: {(r["layout"], r["seed"]): r for r in rows if r["belief"] == m} for m in modes}
-    blind = next((m for m in BLIND_MODES if m in by), None)
-    mean = {m: float(np.mean([r["return"] for r in by[m].values()])) for m in modes}
-    out = []
-    for m in modes:
-        ret = np.array([r["return"] for r in by[m].values()])
-        s = {"belief": m, "n": len(ret), "return_mean": mean[m], "return_ci95": ci95(ret)}
-        for k in ("success", "time_s", "vibration", "energy", "falls", "online_accuracy",
-                  "belief_age_s"):
-            v = np.array([r[k] for r in by[m].values()], float)
-            s[k] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
-        if blind is not None:
-            keys = sorted(set(by[m]) & set(by[blind]))
-            d = np.array([by[m][k]["return"] - by[blind][k]["return"] for k in keys])
-            s["gap_to_blind"] = float(d.mean()) if len(d) else float("nan")
-            s["gap_ci95"] = ci95(d)
-            s["gain_pct"] = 100 * s["gap_to_blind"] / abs(mean[blind]) if mean[blind] else \
-                float("nan")
-            full = mean.get("oracle", float("nan")) - mean[blind]
-            s["share_closed"] = s["gap_to_blind"] / full if full and np.isfinite(full) else \
-                float("nan")
-        out.append(s)
-    return out
-
-
-def markdown(summary: list[dict]) -> str:
-    head = ("| belief | n | return (95 % CI) | gap to blind (paired 95 % CI) | gain % | "
-            "share closed | success | falls | online acc | belief age s |")
-    lines = [head, "|" + " --- |" * 10]
-    for s in summary:
-        g = s.get("gap_to_blind", float("nan"))
-        lines.append(
-            f"| {s['belief']} | {s['n']} | {s['return_mean']:.3f} ± {s['return_ci95']:.3f} | "
-            f"{g:+.3f} ± {s.get('gap_ci95', float('nan')):.3f} | "
-            f"{s.get('gain_pct', float('nan')):+.1f} | {s.get('share_closed', float('nan')):.2f}"
-            f" | {s['success']:.2f} | {s['falls']:.2f} | {s['online_accuracy']:.3f} | "
-            f"{s['belief_age_s']:.2f} |")
-    return "\n".join(lines)
-
-
-def _csv_text(rows: list[dict]) -> str:
-    keys = list(dict.fromkeys(k for r in rows for k in r))
-    buf = _io.StringIO()
-    w = csv.DictWriter(buf, keys, restval="")
-    w.writeheader()
-    w.writerows(rows)
-    return buf.getvalue()
 
 
 # -- plots -------------------------------------------------------------------------------------
@@ -368,7 +341,7 @@ def plot_trajectory(traces: dict, path: Path, title: str) -> None:
 # -- driver ------------------------------------------------------------------------------------
 def compare(robot: str, controller: str, beliefs: str | Sequence[str],
             layouts: Sequence[str | dict],
-            seeds: int, out: str | os.PathLike, seed_offset: int = 10_000,
+            seeds: int, out: str | os.PathLike, seed_offset: int = SEED_OFFSET,
             stripe_length_m: float | None = None, window_s: float | None = None,
             hop_s: float | None = None, smoothing: float = 0.0, rover_mode: str = "argmax",
             workers: int = 1, plots: bool = True, progress: bool = True,
@@ -406,8 +379,8 @@ def compare(robot: str, controller: str, beliefs: str | Sequence[str],
         if t is not None:
             traces.setdefault(r["layout"], {})[r["belief"]] = t
     summary = summarise(rows)
-    write_atomic(out / "episodes.csv", _csv_text(rows))
-    write_atomic(out / "summary.csv", _csv_text(summary))
+    write_atomic(out / "episodes.csv", csv_text(rows))
+    write_atomic(out / "summary.csv", csv_text(summary))
     write_atomic(out / "summary.md", markdown(summary) + "\n")
     if plots:
         for name, tr in traces.items():
