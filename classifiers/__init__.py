@@ -5,9 +5,7 @@ method (``available()`` lists them); :class:`classifiers.online.OnlineClassifier
 sample stream; :mod:`classifiers.io` saves and loads fitted models.
 """
 
-import importlib.util
-
-from classifiers import models  # noqa: F401  (registers bai2019, sarcevic2023, baselines)
+from classifiers import models  # noqa: F401  (registers every method)
 from classifiers.base import (
     LABEL_NAMES,
     OnlineTerrainClassifier,
@@ -19,14 +17,6 @@ from classifiers.base import (
     require,
 )
 from classifiers.online import OnlineClassifier, run_offline
-
-# written by another engineer; imported when present so their methods register too
-for _name in ("classifiers.models.fusion", "classifiers.models.deep"):
-    if importlib.util.find_spec(_name) is not None:
-        try:
-            importlib.import_module(_name)
-        except ImportError:  # e.g. an optional dependency they need is missing
-            pass
 
 __all__ = [
     "LABEL_NAMES", "OnlineClassifier", "OnlineTerrainClassifier", "WindowClassifier",

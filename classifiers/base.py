@@ -18,7 +18,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 
-LABEL_NAMES: tuple[str, ...] = ("roughness", "slippage", "softness", "slope")
+from terrain_env.terrain.labels import LABEL_NAMES  # owned by the materials; no simulator
 
 
 @runtime_checkable
@@ -82,8 +82,9 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
             y = np.asarray(y, dtype=np.float32)
             if y.ndim != 2:
                 raise ValueError(f"multi-label y must be [n_windows, n_labels], got {y.shape}")
-            self.classes_ = np.array(LABEL_NAMES[: y.shape[1]] if y.shape[1] <= 4 else
-                                     [f"label{i}" for i in range(y.shape[1])])
+            n = y.shape[1]
+            self.classes_ = np.array(LABEL_NAMES[:n] if n <= len(LABEL_NAMES) else
+                                     [f"label{i}" for i in range(n)])
             y_fit = y
         else:
             if y.ndim != 1:

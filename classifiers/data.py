@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -25,6 +24,8 @@ import h5py
 import numpy as np
 
 from classifiers.online import StreamResampler
+from terrain_env.terrain.labels import LABEL_NAMES
+from terrain_env.utils.files import atomic_path, json_default
 
 FORMAT = "terrain-gym-dataset"
 FORMAT_VERSION = 1
@@ -64,7 +65,7 @@ def _check_run(i: int, run: dict, n_channels: int, n_classes: int) -> None:
     if t.shape != (len(s),) or (len(t) and (t.min() < 0 or t.max() >= n_classes)):
         raise ValueError(f"run {i}: terrain must be [T={len(s)}] indices in [0, {n_classes}), "
                          f"got shape {t.shape}")
-    for key, width in (("labels", 4), ("command", 6)):
+    for key, width in (("labels", len(LABEL_NAMES)), ("command", 6)):
         if key in run and run[key] is not None and np.shape(run[key]) != (len(s), width):
             raise ValueError(f"run {i}: {key} must be [T={len(s)}, {width}], "
                              f"got {np.shape(run[key])}")
@@ -78,42 +79,25 @@ def write_dataset(path: str | os.PathLike, runs: Sequence[dict], meta: dict) -> 
     C, K = len(meta["channels"]), len(meta["classes"])
     for i, run in enumerate(runs):
         _check_run(i, run, C, K)
-    path = os.fspath(path)
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), suffix=".tmp")
-    os.close(fd)
-    try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["format"] = FORMAT
-            f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs["meta"] = json.dumps(meta, default=_json_default)
-            g = f.create_group("runs")
-            for i, run in enumerate(runs):
-                r = g.create_group(str(i))
-                r.create_dataset("sensors", data=np.asarray(run["sensors"], np.float32),
-                                 compression="gzip", compression_opts=4)
-                r.create_dataset("terrain", data=np.asarray(run["terrain"], np.int32))
-                labels = run.get("labels")
-                if labels is None:
-                    labels = np.full((len(run["sensors"]), 4), np.nan)
-                r.create_dataset("labels", data=np.asarray(labels, np.float32))
-                if run.get("command") is not None:
-                    r.create_dataset("command", data=np.asarray(run["command"], np.float32))
-                attrs = dict(run.get("attrs", {}))
-                attrs.setdefault("run_id", i)
-                r.attrs["attrs"] = json.dumps(attrs, default=_json_default)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"cannot store {type(o).__name__} in dataset metadata")
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        f.attrs["format"] = FORMAT
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["meta"] = json.dumps(meta, default=json_default)
+        g = f.create_group("runs")
+        for i, run in enumerate(runs):
+            r = g.create_group(str(i))
+            r.create_dataset("sensors", data=np.asarray(run["sensors"], np.float32),
+                             compression="gzip", compression_opts=4)
+            r.create_dataset("terrain", data=np.asarray(run["terrain"], np.int32))
+            labels = run.get("labels")
+            if labels is None:
+                labels = np.full((len(run["sensors"]), len(LABEL_NAMES)), np.nan)
+            r.create_dataset("labels", data=np.asarray(labels, np.float32))
+            if run.get("command") is not None:
+                r.create_dataset("command", data=np.asarray(run["command"], np.float32))
+            attrs = dict(run.get("attrs", {}))
+            attrs.setdefault("run_id", i)
+            r.attrs["attrs"] = json.dumps(attrs, default=json_default)
 
 
 def load_dataset(path: str | os.PathLike) -> Dataset:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from importlib import metadata as _md
 
 import numpy as np
@@ -18,6 +17,7 @@ from safetensors import SafetensorError, safe_open
 from safetensors.numpy import save_file
 
 from classifiers.base import WindowClassifier, _from_json, _to_json, get_class
+from terrain_env.utils.files import atomic_path
 
 FORMAT = "terrain-gym-classifier"
 FORMAT_VERSION = 1
@@ -42,17 +42,9 @@ def save(clf: WindowClassifier, path: str | os.PathLike) -> None:
     header = {"format": FORMAT, "format_version": FORMAT_VERSION,
               "software_version": _software_version(), "registry_name": name,
               "params": _to_json(clf.get_params(deep=False), f"{name} params"), "state": state}
-    path = os.fspath(path)
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), suffix=".tmp")
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         save_file({k: np.ascontiguousarray(v) for k, v in arrays.items()}, tmp,
                   metadata={_KEY: json.dumps(header)})
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
 
 
 def load(path: str | os.PathLike) -> WindowClassifier:

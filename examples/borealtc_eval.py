@@ -15,6 +15,7 @@ from pathlib import Path
 
 from classifiers import borealtc
 from classifiers.evaluate import BOREALTC_METHODS, evaluate_borealtc, format_table
+from terrain_env.utils.files import write_atomic
 
 
 def main() -> None:
@@ -32,8 +33,8 @@ def main() -> None:
         for method in args.methods:
             rows += evaluate_borealtc(args.borealtc, [method], protocol,
                                       max_folds=args.max_folds, verbose=True)
-            (out / "borealtc.json").write_text(json.dumps(rows, indent=1, default=str))
-            (out / "borealtc.md").write_text(format_table(rows) + "\n")
+            write_atomic(out / "borealtc.json", json.dumps(rows, indent=1, default=str))
+            write_atomic(out / "borealtc.md", format_table(rows) + "\n")
             print(format_table(rows), flush=True)
     for name, acc in borealtc.PAPER_RESULTS.items():
         print(f"reference: {name}: {acc:.2f} %")

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -30,7 +29,7 @@ import numpy as np
 
 from policies.scripted.quadruped import CONDITIONS, GAIT_TABLE, GaitScheduler, GaitSetting
 from terrain_env.envs.quadruped import QuadrupedEnv
-from terrain_env.experiments.files import write_atomic
+from terrain_env.utils.files import write_json
 
 # Per condition: the materials of its layout preset, in stripes long enough that no setting
 # reaches the end within an episode (finishing early would cut a fast gait's return short);
@@ -213,7 +212,7 @@ def main() -> None:
                   f"return {course[name]['return']:.2f} +- {course[name]['return_std']:.2f}, "
                   f"falls {course[name]['fall_rate']:.0%}, x {course[name]['distance_m']:.1f} m")
         table["course_fusion2025"] = course
-    write_atomic(a.out, json.dumps(table, indent=1) + "\n")
+    write_json(a.out, table)
 
 
 if __name__ == "__main__":

@@ -80,7 +80,7 @@ def _train_one(job: dict) -> Path:
 
 def main(args: Args) -> None:
     from terrain_env.experiments.compare import compare, held_out_layout
-    from terrain_env.experiments.files import write_atomic
+    from terrain_env.utils.files import write_atomic
 
     out = Path(args.out)
     layout = held_out_layout(args.layout)  # shuffled stripes in training too

@@ -20,8 +20,6 @@ best of the grid on the same episodes.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import Pool
@@ -32,6 +30,7 @@ from terrain_env.envs.rover import RoverEnv
 from terrain_env.robots.rover import MAX_SPEED
 from terrain_env.terrain.layout import PRESETS
 from terrain_env.terrain.materials import MATERIAL_NAMES
+from terrain_env.utils.files import write_json
 
 SPEEDS = (0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0)
 COURSE_M = 12.0
@@ -152,10 +151,7 @@ def main() -> None:
               f" vs blind {tuned['blind_return']:.3f}")
     table["command"] = command
     table["wall_s"] = round(time.time() - t0, 1)
-    tmp = args.out + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(table, f, indent=1)
-    os.replace(tmp, args.out)
+    write_json(args.out, table)
     for m in MATERIAL_NAMES:
         print(f"{m:16s} best {best[m]:.1f}  " + " ".join(f"{x:6.2f}" for x in grid[m]))
     print("blind:", table["blind"], table["blind_by_layout"], f"({table['wall_s']} s)")

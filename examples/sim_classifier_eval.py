@@ -10,18 +10,15 @@ accuracy on the held-out runs. Writes ``runs/sim_eval/results.json`` and prints 
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import time
 from pathlib import Path
-
-import numpy as np
 
 import classifiers
 from classifiers.data import group_split, load_dataset, make_windows
 from classifiers.evaluate import metrics
 from classifiers.models.fusion import masked_label_accuracy
 from terrain_env.experiments.collect import collect
+from terrain_env.utils.files import write_json
 
 SETUPS = {
     # name: robot, layout, speeds, motions, window_s, hop_s, rate_hz, params
@@ -74,9 +71,7 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     runs, seconds = (2, 25.0) if args.quick else (4, 45.0)
     results = [run(m, runs, seconds, out) for m in args.methods.split(",")]
-    tmp = out / "results.json.tmp"
-    tmp.write_text(json.dumps(results, indent=1, default=lambda o: np.asarray(o).tolist()))
-    os.replace(tmp, out / "results.json")
+    write_json(out / "results.json", results)
     for r in results:
         key = "accuracy" if "accuracy" in r else "mean_label_accuracy"
         print(f"{r['method']:14s} {r['layout']:13s} {key} {r[key]:.3f}  "

@@ -3,20 +3,25 @@
 ``train`` builds ``n_envs`` copies of the env (``gym.make(id, belief=...)``: each worker owns its
 classifier), normalises observations and rewards with ``VecNormalize`` (the rover's raw
 observation mixes m/s, rad and Nm; the stats are saved as ``vecnormalize.pkl`` next to the
-model), logs to TensorBoard under ``out/tb`` and checkpoints under ``out/checkpoints``. The
-result ``out/model.zip`` is what ``terrain-env compare --controller out/model.zip`` loads:
-:func:`load_policy` re-applies the saved normalisation to raw observations.
+model), logs to TensorBoard under ``out/tb`` when TensorBoard is installed (an optional extra,
+``terrain-gym[rl]``: training does not need it) and checkpoints under ``out/checkpoints``. Every
+file is written to a temporary name and renamed. The result ``out/model.zip`` is what
+``terrain-env compare --controller out/model.zip`` loads: :func:`load_policy` re-applies the
+saved normalisation to raw observations.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from terrain_env.utils.files import atomic_path, write_atomic
 
 ENV_IDS = {"rover": "terrain_env/Rover-v0", "quadruped": "terrain_env/Quadruped-v0"}
 
@@ -63,6 +68,20 @@ def make_vec(robot: str, belief: Any = "none", n_envs: int = 1, seed: int = 0,
                         vec_env_cls=SubprocVecEnv if subprocess else DummyVecEnv)
 
 
+TENSORBOARD_MISSING = ("TensorBoard is not installed: training without TensorBoard logs "
+                       "(pip install 'terrain-gym[rl]' adds it)")
+
+
+def tensorboard_available() -> bool:
+    """Whether SB3 can log to TensorBoard: it raises ImportError for ``tensorboard_log``
+    when torch's ``SummaryWriter`` does not import."""
+    try:
+        from torch.utils.tensorboard import SummaryWriter  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
           out: str | os.PathLike = "runs/policy", algo: str = "ppo", n_envs: int = 4,
           layout: str | dict | None = None, belief_kwargs: dict | None = None,
@@ -72,6 +91,9 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
           env_kwargs: dict | None = None) -> Path:
     """Train ``algo`` for ``steps`` env steps; returns the path of the saved model.
 
+    ``tensorboard=True`` logs to TensorBoard under ``out/tb`` when it is installed; when it is
+    not, one line on stderr says so and training goes on without it.
+
     ``torch_threads=1`` by default: for these small MLPs extra threads cost more than they give.
     ``obs_fields``: keep only these fields of the env's observation (``ObservationFields``; the
     belief is appended after them); saved in ``config.json``, so ``compare`` builds its envs
@@ -80,10 +102,9 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
     """
     import torch
     from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from terrain_env.experiments.files import write_atomic
+    from policies.checkpoints import AtomicCheckpointCallback
 
     if algo not in ALGOS:
         raise ValueError(f"unknown algo {algo!r}; allowed: {list(ALGOS)}")
@@ -102,6 +123,9 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
                     env_kwargs)
     if normalize:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0)
+    if tensorboard and not tensorboard_available():
+        print(TENSORBOARD_MISSING, file=sys.stderr)
+        tensorboard = False
     kw: dict = {"seed": seed, "verbose": verbose, "device": "cpu",
                 "tensorboard_log": str(out / "tb") if tensorboard else None}
     if algo == "ppo":
@@ -109,14 +133,17 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
                   gamma=0.99, ent_coef=0.0)
     kw.update(algo_kwargs or {})
     model = (PPO if algo == "ppo" else SAC)("MlpPolicy", venv, **kw)
-    callbacks = [CheckpointCallback(max(checkpoint_every // n_envs, 1), str(out / "checkpoints"),
-                                    name_prefix=algo, save_vecnormalize=normalize)]
+    callbacks = [AtomicCheckpointCallback(max(checkpoint_every // n_envs, 1),
+                                          str(out / "checkpoints"), name_prefix=algo,
+                                          save_vecnormalize=normalize)]
     model.learn(total_timesteps=int(steps), callback=callbacks,
                 tb_log_name=f"{algo}_{belief if isinstance(belief, str) else 'classifier'}")
     path = out / "model.zip"
-    model.save(path)
+    with atomic_path(path) as tmp:
+        model.save(tmp)
     if normalize:
-        venv.save(str(out / "vecnormalize.pkl"))  # SB3's format, to resume training
+        with atomic_path(out / "vecnormalize.pkl") as tmp:  # SB3's format, to resume training
+            venv.save(tmp)
         save_normalization(venv, out)
     config = {"robot": robot, "belief": belief if isinstance(belief, str) else repr(belief),
               "belief_classes": _belief_classes(robot, belief, layout, belief_kwargs,
@@ -136,8 +163,6 @@ NORMALIZATION_FILE = "obs_normalization.json"
 def save_normalization(vec_normalize, directory: str | os.PathLike) -> Path:
     """Write a ``VecNormalize``'s observation statistics as JSON (what :func:`load_policy`
     reads: no pickle, so a model folder from someone else cannot run code when loaded)."""
-    from terrain_env.experiments.files import write_atomic
-
     rms = vec_normalize.obs_rms
     stats = {"mean": np.asarray(rms.mean, float).tolist(),
              "var": np.asarray(rms.var, float).tolist(),

@@ -57,12 +57,8 @@ _POLICY_MODULES = {"ppo": "stable_baselines3.common.policies",
                    "sac": "stable_baselines3.sac.policies"}
 
 
-def saved_algo(path: str | os.PathLike) -> str:
-    """``"ppo"`` or ``"sac"``, from the module of the model's saved policy class."""
-    return _algo(_data(path), path)
-
-
 def _algo(data: dict, path) -> str:
+    """``"ppo"`` or ``"sac"``, from the module of the model's saved policy class."""
     module = data.get("policy_class", {}).get("__module__", "")
     for algo, m in _POLICY_MODULES.items():
         if module == m:

@@ -11,9 +11,9 @@ import csv
 import pytest
 
 from terrain_env.cli import main
-from terrain_env.experiments.files import write_atomic
 from terrain_env.experiments.reproduce import PAPERS, reproduce
 from terrain_env.experiments.reproduce.common import Finding, Report, md_table
+from terrain_env.utils.files import write_atomic
 
 
 def _check(rep, out):

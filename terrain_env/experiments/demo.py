@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from terrain_env.envs.rover import RoverEnv
-from terrain_env.experiments.files import save_figure, write_atomic
 from terrain_env.experiments.signatures import high_pass_rms, wheel_penetration
+from terrain_env.utils.files import save_figure, write_atomic
 
 
 def drive(layout: str = "sarcevic2023", speed: float = 1.0, seed: int = 0) -> dict:

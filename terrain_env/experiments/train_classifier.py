@@ -7,7 +7,6 @@ saved model on another dataset (e.g. runs collected with other seeds), all runs 
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
@@ -16,20 +15,7 @@ import numpy as np
 from classifiers import io
 from classifiers.data import load_dataset, make_windows
 from classifiers.evaluate import latency_per_window, metrics, train_on_dataset
-from terrain_env.experiments.files import write_atomic
-
-
-def write_json(path: str | os.PathLike, obj: dict) -> None:
-    """Write ``obj`` as JSON, atomically (temporary file + rename)."""
-    write_atomic(path, json.dumps(obj, indent=1, default=_json_default))
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"cannot write a {type(o).__name__} to JSON")
+from terrain_env.utils.files import write_json
 
 
 def train(method: str, dataset: str | os.PathLike, out: str | os.PathLike, window_s: float = 1.0,

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from terrain_env.terrain.heightfield import TileSurface, tile_surface
+from terrain_env.terrain.labels import LABEL_NAMES
 from terrain_env.terrain.layout import TileMap
 from terrain_env.terrain.materials import TerrainMaterial, get_material
 
@@ -32,10 +33,11 @@ class Arena:
             get_material(n) for n in tilemap.materials
         )
         self.material_names: tuple[str, ...] = tilemap.materials
-        # per material: the multi-label vector, and an "unknown" row for off-arena points
+        # indexed by material id; the last row (id -1, off the arena) is "unknown":
+        # rolling-resistance lever arm (m, torque = value x normal load) and the label vector
         self.rolling_table = np.array([m.friction[2] for m in self.materials] + [0.0])
         self.label_table = np.stack([m.label_vector for m in self.materials]
-                                    + [np.full(4, np.nan, np.float32)])
+                                    + [np.full(len(LABEL_NAMES), np.nan, np.float32)])
         self.surfaces: dict[tuple[int, int], TileSurface] = {}
         nx, ny = tilemap.shape
         xe, ye = tilemap.x_edges, tilemap.y_edges
@@ -94,14 +96,6 @@ class Arena:
         """Name of the material at (x, y), or None outside the arena."""
         k = int(self.material_id_at(x, y))
         return None if k < 0 else self.material_names[k]
-
-    def rolling_at(self, x, y) -> np.ndarray:
-        """Rolling-resistance lever arm (m): resisting torque = value x normal force."""
-        return self.rolling_table[self.material_id_at(x, y)]
-
-    def labels_at(self, x, y) -> np.ndarray:
-        """Multi-label vectors [..., 4] (NaN masked; all-NaN outside the arena)."""
-        return self.label_table[self.material_id_at(x, y)]
 
     def height_at(self, x, y) -> np.ndarray | float:
         """Surface height at points (0 on box tiles and outside the arena)."""

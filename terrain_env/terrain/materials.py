@@ -22,6 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from terrain_env.terrain.labels import LABEL_NAMES
+
 PATTERNS = ("none", "noise", "grooves", "stones", "bricks", "ripples", "ramp")
 NAN = float("nan")
 
@@ -41,7 +43,7 @@ class TerrainMaterial:
     hfield_cell_m: float = 0.05
     slope_deg: float = 0.0
     rgba: tuple[float, float, float, float] = (0.5, 0.5, 0.5, 1.0)
-    # (roughness, slippage, softness, slope); NaN = masked ("X") as in paper 002.
+    # one value per LABEL_NAMES entry, in that order; NaN = masked ("X") as in paper 002.
     labels: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     description: str = ""
     extra: dict = field(default_factory=dict, compare=False, hash=False)
@@ -55,10 +57,13 @@ class TerrainMaterial:
             raise ValueError(f"material {self.name!r}: pattern {self.pattern!r} needs an hfield")
         if min(self.friction) < 0 or self.solref[0] <= 0:
             raise ValueError(f"material {self.name!r}: friction and solref must be positive")
+        if len(self.labels) != len(LABEL_NAMES):
+            raise ValueError(f"material {self.name!r}: labels {self.labels} must give one value "
+                             f"per label name {LABEL_NAMES}")
 
     @property
     def label_vector(self) -> np.ndarray:
-        """The multi-label vector (roughness, slippage, softness, slope), NaN where masked."""
+        """The multi-label vector, ordered as ``LABEL_NAMES``, NaN where masked."""
         return np.array(self.labels, dtype=np.float32)
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import hashlib
-import inspect
 import io
 import json
 import time
@@ -23,8 +22,9 @@ import numpy as np
 
 import terrain_env
 from classifiers.data import Dataset, load_dataset, write_dataset
-from terrain_env.experiments.files import write_atomic
+from terrain_env.terrain.labels import LABEL_NAMES
 from terrain_env.terrain.layout import TerrainLayout
+from terrain_env.utils.files import write_atomic
 
 _SIM_ROOT = Path(terrain_env.__file__).resolve().parent
 
@@ -46,22 +46,6 @@ def single_material_layout(material: str, length_m: float, width_m: float = 4.0)
                                     "lead_in_m": 1.0})
 
 
-def rover_variant_supported() -> bool:
-    """True when ``record_run`` accepts a rover variant (the small robot of paper 001)."""
-    from terrain_env.experiments.collect import record_run
-
-    return "variant" in inspect.signature(record_run).parameters
-
-
-def full_drive_speed(variant: str | None) -> float:
-    """Full drive speed (m/s) of a rover variant (None = the default rover)."""
-    from terrain_env.robots import rover
-
-    if variant is not None and hasattr(rover, "get_rover"):
-        return float(rover.get_rover(variant).max_speed)
-    return float(rover.MAX_SPEED)
-
-
 def record_session(robot: str, material: str, speed: float, seconds: float, seed: int,
                    motion: str = "forward", variant: str | None = None) -> dict:
     """One run on a single material; the stripe is long and wide enough for ``seconds``."""
@@ -70,8 +54,7 @@ def record_session(robot: str, material: str, speed: float, seconds: float, seed
     length = max(4.0, abs(speed) * (seconds + SETTLE_S) * 1.3 + 2.0)
     width = 4.0 if motion == "forward" else max(8.0, 0.6 * length)
     lay = single_material_layout(material, length, width)
-    kw = {"variant": variant} if variant is not None else {}
-    rec = record_run(robot, lay, float(speed), seconds + SETTLE_S, seed, motion, **kw)
+    rec = record_run(robot, lay, float(speed), seconds + SETTLE_S, seed, motion, variant)
     rec["terrain"] = np.zeros(len(rec["terrain"]), np.int32)  # index into [material]
     return rec
 
@@ -109,7 +92,7 @@ def collect_sessions(name: str, out: Path, robot: str, classes: Sequence[str],
         del r["_channels"], r["_rate"]
     meta = {"sample_rate_hz": rate, "channels": list(channels), "classes": list(classes),
             "robot": robot, "variant": variant, "seed": specs[0].seed if specs else 0,
-            "label_names": ["roughness", "slippage", "softness", "slope"]}
+            "label_names": list(LABEL_NAMES)}
     path.parent.mkdir(parents=True, exist_ok=True)
     write_dataset(path, runs, meta)
     log(f"  sessions: recorded {len(runs)} x {seconds:g} s in "

@@ -23,11 +23,10 @@ from terrain_env.experiments.reproduce.common import (
     Report,
     SessionSpec,
     collect_sessions,
-    full_drive_speed,
     pct,
-    rover_variant_supported,
     yes_no,
 )
+from terrain_env.robots.rover import get_rover
 
 CLASSES = ("concrete", "grass", "pebbles", "sand", "paving_stone", "synthetic_track")
 COMBOS = (("Accelerometer", ("acc",)), ("Gyroscope", ("gyro",)), ("Magnetometer", ("mag",)),
@@ -119,14 +118,14 @@ CONFIGS = {
 def run(out: Path, seed: int = 0, mode: str = "full", log=print) -> Report:
     cfg = dict(CONFIGS[mode])
     t0 = time.perf_counter()
-    variant = "small" if rover_variant_supported() else None
-    vmax = full_drive_speed(variant)
+    variant = "small"  # the small robot of the paper
+    vmax = float(get_rover(variant).max_speed)
     speeds = {k: round(p * vmax, 4) for k, p in PWM.items()}
     specs = [SessionSpec(m, speeds[s], "forward", i, seed * 1000 + 100 * c + 10 * j + i)
              for c, m in enumerate(CLASSES) for j, s in enumerate(PWM)
              for i in range(cfg["sessions"])]
     log(f"sarcevic2023 [{mode}]: {len(specs)} sessions of {cfg['session_s']} s, rover variant "
-        f"{variant or 'default (small variant not available)'}, speeds {speeds} m/s")
+        f"{variant}, speeds {speeds} m/s")
     ds = collect_sessions("sarcevic2023", out, "rover", CLASSES, specs, cfg["session_s"],
                           variant, log=log)
     chans = tuple(c for c in ds.channels if c.split("_")[0] in ("acc", "gyro", "mag"))
@@ -178,7 +177,7 @@ def run(out: Path, seed: int = 0, mode: str = "full", log=print) -> Report:
             log(f"    {label}: validation L+H TDF {pct(t3[label, 'L and H', W][1]):.1f} %")
 
     rep = Report("sarcevic2023", "Sarcevic et al. (2023) reproduced in simulation",
-                 {**cfg, "mode": mode, "seed": seed, "variant": variant or "default",
+                 {**cfg, "mode": mode, "seed": seed, "variant": variant,
                   "speeds_m_s": speeds})
     wins = cfg["windows"]
     paper_col = {0.32: 0, 0.64: 2, 1.28: 4}
@@ -234,9 +233,6 @@ def run(out: Path, seed: int = 0, mode: str = "full", log=print) -> Report:
     rep.findings = _findings(t3, cross, fig5, combos, wins, t4)
     rep.notes.append("Paper 'Training' = accuracy on the 4 training sessions (the MLP's own "
                      "70/30 split inside them), 'Validation' = the 3 unseen sessions.")
-    if variant is None:
-        rep.notes.append("The small rover variant was not available: the default (Jackal-like) "
-                         "rover was used at 86 % / 100 % of its full speed.")
     rep.config["wall_s"] = round(time.perf_counter() - t0, 1)
     return rep
 

@@ -1,0 +1,1 @@
+"""Small helpers with no simulator dependency (the classifiers import them without MuJoCo)."""
