@@ -189,3 +189,32 @@ def test_belief_classes_are_lined_up_at_evaluation(model_path: str, tmp_path) ->
     assert np.array_equal(lined_up(obs), same_order(trained_view))
     with pytest.raises(ValueError, match="trained with belief classes"):
         load_policy(path, env.observation_space, ["concrete", "ice", "sand"], sl)
+
+
+def test_trains_without_tensorboard(tmp_path, monkeypatch, capsys) -> None:
+    """A plain install has no TensorBoard: training still runs, says so in one line, and
+    every file it writes (model, stats, checkpoints) is complete with no temporaries left."""
+    import sys
+
+    import stable_baselines3.common.logger as sb3_logger
+    import stable_baselines3.common.utils as sb3_utils
+
+    from policies import rl
+
+    monkeypatch.setitem(sys.modules, "tensorboard", None)  # `import tensorboard` fails
+    monkeypatch.setitem(sys.modules, "torch.utils.tensorboard", None)
+    for module in (sb3_logger, sb3_utils):  # what SB3 sees without it
+        monkeypatch.setattr(module, "SummaryWriter", None)
+    with monkeypatch.context() as m, pytest.raises(ImportError, match="tensorboard"):
+        m.setattr(rl, "tensorboard_available", lambda: True)  # the failure users saw
+        rl.train("rover", "none", 64, out=tmp_path / "x", n_envs=1, layout=SHORT)
+    capsys.readouterr()
+    path = rl.train("rover", "none", 256, seed=0, out=tmp_path, n_envs=1, layout=SHORT,
+                    algo_kwargs=FAST, checkpoint_every=128)
+    err = capsys.readouterr().err.splitlines()
+    assert err.count(rl.TENSORBOARD_MISSING) == 1 and "terrain-gym[rl]" in rl.TENSORBOARD_MISSING
+    assert path.is_file() and not (tmp_path / "tb").exists()
+    names = sorted(p.name for p in (tmp_path / "checkpoints").iterdir())
+    assert names == ["ppo_128_steps.zip", "ppo_256_steps.zip", "ppo_vecnormalize_128_steps.pkl",
+                     "ppo_vecnormalize_256_steps.pkl"]
+    assert not [p for p in tmp_path.rglob(".*") if ".tmp" in p.name]
