@@ -44,12 +44,14 @@ def current_umask() -> int:
 
 
 def _pid_running(pid: int) -> bool:
+    if os.name == "nt":  # os.kill there terminates the process: never probe, never clean
+        return True
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except (PermissionError, OSError):
-        return True  # exists but belongs to someone else, or cannot tell: keep its file
+    except OSError:
+        return True  # another user's process, or cannot tell: keep its file
     return True
 
 
