@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from terrain_env.envs.quadruped import QuadrupedEnv
-from terrain_env.robots.gait import GaitCommand, action_from_command
+from terrain_env.robots.quadruped.gait import GaitCommand, action_from_command
 
 
 def bench(mode: str, layout: str, steps: int, rounds: int = 10) -> dict:

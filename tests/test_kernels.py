@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from terrain_env.envs import rover_kernels as rk
-from terrain_env.robots.leg_kernels import foot_velocities
+from terrain_env.robots import rover
+from terrain_env.robots.rover import kernels as rk
+from terrain_env.robots.quadruped.kernels import foot_velocities
 from terrain_env.robots.quadruped import QuadrupedModel
 from terrain_env.sensors import kernels
 from terrain_env.sensors.noise import ChannelNoise, SensorNoise
@@ -85,16 +86,19 @@ def test_rover_observation_stats_match_numpy() -> None:
     s = rng.normal(size=(8, 20)).astype(np.float32)
     q = rng.normal(size=4)
     s[:, 6:10] = q / np.linalg.norm(q)
-    obs = np.zeros(20, np.float32)
-    rk.observation_stats(s, 0, 3, 6, 10, 14, 0.1, obs)
+    layout = rover.OBSERVATION
+    obs = np.zeros(layout.size, np.float32)
+    rk.observation_stats(s, 0, 3, 6, 10, 14, 0.1, layout.offsets(rover.STREAM_FIELDS), obs)
+    f = {k: obs[v] for k, v in layout.structure.items()}
     m = s.astype(np.float64).mean(axis=0)
-    np.testing.assert_allclose(obs[0], m[10:14].sum() * 0.1 / 4, rtol=1e-6)
-    np.testing.assert_allclose(obs[2:5], m[3:6], rtol=1e-6)
-    np.testing.assert_allclose(obs[5:8], m[0:3], rtol=1e-6)
-    np.testing.assert_allclose(obs[8:11], s[:, 0:3].astype(np.float64).std(axis=0), rtol=1e-5)
-    np.testing.assert_allclose(obs[15:19], m[14:18], rtol=1e-6)
+    np.testing.assert_allclose(f["speed_estimate"], m[10:14].sum() * 0.1 / 4, rtol=1e-6)
+    np.testing.assert_allclose(f["gyro_mean"], m[3:6], rtol=1e-6)
+    np.testing.assert_allclose(f["acc_mean"], m[0:3], rtol=1e-6)
+    np.testing.assert_allclose(f["acc_std"], s[:, 0:3].astype(np.float64).std(axis=0),
+                               rtol=1e-5)
+    np.testing.assert_allclose(f["torque_mean"], m[14:18], rtol=1e-6)
     w, x, y, z = s[-1, 6:10].astype(np.float64)
-    assert obs[11] == pytest.approx(np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
+    assert f["roll_pitch"][0] == pytest.approx(np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
                                     abs=1e-6)
 
 

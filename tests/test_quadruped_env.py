@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from terrain_env.envs.quadruped import QuadrupedEnv
-from terrain_env.robots.gait import GaitCommand, action_from_command
+from terrain_env.robots.quadruped.gait import GaitCommand, action_from_command
 from terrain_env.robots.quadruped import QUADRUPED_SCALED_XML
 
 LEGS = ("FL", "FR", "RL", "RR")

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from terrain_env.robots.gait import (
+from terrain_env.robots.quadruped.gait import (
     GaitCommand,
     TrotGenerator,
     action_from_command,

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from terrain_env.envs.quadruped import QuadrupedEnv
-from terrain_env.robots.gait import GaitCommand, action_from_command
+from terrain_env.robots.quadruped.gait import GaitCommand, action_from_command
 
 GAIT = GaitCommand(vx=0.6, step_freq=3.0, step_height=0.07)
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from terrain_env.robots.gait import GaitCommand, action_from_command
+from terrain_env.robots.quadruped.gait import GaitCommand, action_from_command
 
 GAIT_TABLE = Path(__file__).resolve().parent / "gait_table.json"
 CONDITIONS = ("flat", "slippery", "slope", "uneven", "soft")

@@ -1,10 +1,21 @@
-"""TerrainEnv: the physics plumbing shared by every robot (arena, stepping, stream, render).
+"""TerrainEnv: what every robot env shares: arena, ``reset``/``step``, stream and rendering.
 
-Subclasses own the robot and the task: they name the MJCF, the stream sensors, and implement
-``_apply_action``, ``_extra_channels``, ``_task_step`` and ``_observation``. The base builds the
-MuJoCo model from the robot's MJCF plus the arena of the realised layout, steps the physics
-``frame_skip`` times per control step capturing ``sensordata`` after every substep, and turns
-that block into the noisy sensor stream of ``info["sensors"]``.
+``reset`` and ``step`` are written once, here; a robot env supplies the robot and the task:
+
+* class attributes: ``robot_xml`` (set per instance), ``stream_sensors`` (MJCF sensors of the
+  stream, in order), ``extra_channels`` (stream channels computed in Python), ``observation``
+  (the :class:`~terrain_env.robots.observation.ObservationLayout` declared in the robot's
+  constants module);
+* hooks: ``_customise_spec`` (edit the robot spec before the arena is added), ``_bind`` (cache
+  ids after every build), ``_place_robot``, ``_start_episode`` (per-episode robot state; returns
+  the first stream block), ``_apply_action``, ``_read_sensors`` (the noisy stream of the block
+  just simulated), ``_observation`` and ``_info``;
+* ``self.task``: a :class:`~terrain_env.tasks.base.Task` whose lifecycle methods ``reset`` and
+  ``step`` call in composer's order (see that module).
+
+The base builds the MuJoCo model from the robot's MJCF plus the arena of the realised layout,
+steps the physics ``frame_skip`` times per control step capturing ``sensordata`` after every
+substep, and counts MuJoCo's own resets (bad qpos/qvel/qacc) as physics errors.
 """
 
 from __future__ import annotations
@@ -14,10 +25,13 @@ import zlib
 import gymnasium as gym
 import mujoco
 import numpy as np
+from gymnasium import spaces
 
 from terrain_env.envs.kernels import clip_finite, state_ok
+from terrain_env.robots.observation import ObservationLayout
 from terrain_env.sensors.noise import ChannelNoise
 from terrain_env.sensors.stream import SensorStream, sensor_columns
+from terrain_env.tasks.base import Task
 from terrain_env.terrain.arena import Arena
 from terrain_env.terrain.layout import TerrainLayout, TileMap
 
@@ -35,7 +49,11 @@ def check_choice(what: str, value, allowed) -> None:
 class TerrainEnv(gym.Env):
     """Robot + arena + task. See the robot envs for actions, observations and rewards."""
 
+    #: ``render_fps`` is set per instance to 1 / dt (the control rate)
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 50}
+    #: the observation's fields (set by subclasses, from the robot's constants)
+    observation: ObservationLayout
+    task: Task
 
     #: path of the robot MJCF (set by subclasses)
     robot_xml: str = ""
@@ -72,6 +90,12 @@ class TerrainEnv(gym.Env):
         self._arena_key: tuple | None = None
         # A first build defines the spaces; reset() rebuilds when the realised layout changes.
         self._build(self.layout.sample(np.random.default_rng(0)), np.random.default_rng(0))
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self._dt}
+        self.observation_structure: dict[str, slice] = dict(self.observation.structure)
+        low, high = self.observation.bounds()
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self._reward_keys = {k: f"reward_{k}" for k in self.task.terms}
+        self._zero_obs = np.zeros(self.observation_space.shape, np.float32)
 
     # -- model building ----------------------------------------------------------------------
     def _customise_spec(self, spec: mujoco.MjSpec) -> None:
@@ -124,6 +148,65 @@ class TerrainEnv(gym.Env):
     def sensor_rate_hz(self) -> float:
         """Rate of the sensor stream: one sample per physics substep."""
         return 1.0 / self.model.opt.timestep
+
+    @property
+    def raw_block(self) -> np.ndarray:
+        """Raw ``sensordata`` after each substep of the last control step [frame_skip, n]."""
+        return self._raw
+
+    # -- the episode loop --------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._reset_arena()
+        self._place_robot()
+        self.stream.reset(self.np_random)
+        self.task.initialize_episode(self, self.np_random)
+        sensors = self._start_episode()
+        return self._observation(sensors), self._info(sensors, None)
+
+    def step(self, action):
+        a = self._check_action(action)
+        task = self.task
+        task.before_step(self, a)
+        self._apply_action(a)
+        ok = self._simulate()
+        sensors = self._read_sensors()
+        task.after_step(self, ok, self.np_random)
+        termination = task.should_terminate(self) if ok else "physics_error"
+        terms = task.reward_terms(self, termination not in (None, "finished"))
+        if not ok:  # a broken step pays the failure penalty only
+            keep = task.failure_term
+            terms = {k: (v if k == keep else 0.0) for k, v in terms.items()}
+        reward = float(sum(terms.values()))
+        obs = self._observation(sensors) if ok else self._zero_obs.copy()
+        info = self._info(sensors, termination)
+        keys = self._reward_keys
+        for k, v in terms.items():
+            info[keys[k]] = v
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, termination is not None, False, info
+
+    # -- robot hooks -------------------------------------------------------------------------
+    def _place_robot(self) -> None:
+        raise NotImplementedError
+
+    def _start_episode(self) -> np.ndarray:
+        """Reset the robot's per-episode state; the stream block the first observation uses."""
+        raise NotImplementedError
+
+    def _apply_action(self, action: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def _read_sensors(self) -> np.ndarray:
+        """The noisy stream block [frame_skip, channels] of the substeps just simulated."""
+        raise NotImplementedError
+
+    def _observation(self, sensors: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def _info(self, sensors: np.ndarray, termination: str | None) -> dict:
+        raise NotImplementedError
 
     # -- stepping ----------------------------------------------------------------------------
     def _check_action(self, action) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""``terrain_env/Quadruped-v0``: a 12-DoF, 10 kg quadruped (paper 002's size) on mixed terrain."""
+"""``terrain_env/Quadruped-v0``: a 12-DoF, 10 kg quadruped tracking a velocity command."""
 
 from __future__ import annotations
 
@@ -11,71 +11,37 @@ import numpy as np
 from gymnasium import spaces
 
 from terrain_env.envs.base import TerrainEnv, check_choice
-from terrain_env.envs.quadruped_kernels import (
+from terrain_env.envs.docs import env_docstring
+from terrain_env.robots import quadruped as quad
+from terrain_env.robots.quadruped.constants import (
+    COMMAND_CHANNELS,
+    FOOT_VEL_CHANNELS,
+    JOINT_ACTION_SCALE,
+    JOINT_SUFFIXES,
+    KERNEL_FIELDS,
+    LEGS,
+    STREAM_SENSORS,
+)
+from terrain_env.robots.quadruped.gait import TrotGenerator, command_from_action
+from terrain_env.robots.quadruped.kernels import (
     joint_targets,
     lowest_z,
     observation,
     slip_and_work,
 )
-from terrain_env.robots.gait import GAIT_ACTION_FIELDS, TrotGenerator, command_from_action
-from terrain_env.robots.quadruped import (
-    LEG_JOINTS,
-    LEGS,
-    QUADRUPED_XML,
-    QuadrupedModel,
-    QuadrupedSpec,
-)
+from terrain_env.robots.quadruped.model import QUADRUPED_XML, QuadrupedModel, QuadrupedSpec
 from terrain_env.sensors.noise import ChannelNoise
 from terrain_env.sensors.stream import sensor_columns
-from terrain_env.tasks.velocity import TERMS, VelocityConfig, VelocityTask
+from terrain_env.tasks.velocity import TERM_DOCS, TERMINATIONS, VelocityConfig, VelocityTask
 from terrain_env.terrain.kernels import material_ids
 from terrain_env.terrain.layout import TerrainLayout
+from terrain_env.utils.quaternion import yaw_of
 
-TASKS = ("velocity",)
-ACTION_MODES = ("gait", "joints")
-JOINT_SUFFIXES = tuple(f"{leg}_{j}" for leg in LEGS for j in LEG_JOINTS)
-STREAM_SENSORS = ("acc", "gyro", *(f"joint_pos_{s}" for s in JOINT_SUFFIXES),
-                  *(f"joint_vel_{s}" for s in JOINT_SUFFIXES),
-                  *(f"joint_torque_{s}" for s in JOINT_SUFFIXES),
-                  *(f"foot_force_{leg}" for leg in LEGS))
-FOOT_VEL_CHANNELS = tuple(f"foot_vel_{leg}_{a}" for leg in LEGS for a in "xyz")
-CMD_CHANNELS = ("cmd_vx", "cmd_vy", "cmd_vz", "cmd_wx", "cmd_wy", "cmd_wz")
-FINISH_MARGIN_M = 0.3  # the course counts as done this close to the arena's far end
-_REWARD_KEYS = {k: f"reward_{k}" for k in TERMS}
-JOINT_ACTION_SCALE = np.tile([0.3, 0.6, 0.6], 4)  # rad per unit action around the stance pose
+TASKS = {VelocityTask.name: VelocityTask}
 
 
 class QuadrupedEnv(TerrainEnv):
-    """12-DoF quadruped tracking a velocity command over a terrain layout.
-
-    **Action** ``action_mode="gait"`` (default): Box(-1, 1, (6,)), normalised (vx, vy, yaw
-    rate, step frequency, step height, body height) for the built-in trot generator (ranges in
-    ``terrain_env.robots.gait.GAIT_RANGES``). ``"joints"``: Box(-1, 1, (12,)), joint target
-    offsets around the standing pose (x 0.3 rad hip, 0.6 rad thigh and calf), order FL, FR,
-    RL, RR x (hip, thigh, calf), fed to MuJoCo position actuators (kp, kv arguments).
-
-    **Observation**: float32 vector, fields in ``observation_structure``: gravity in the trunk
-    frame, gyro, joint positions (minus standing pose), joint velocities, foot contacts, the
-    command (vx, vy, yaw rate), gait phase (sin, cos), last action. From the noisy stream.
-
-    **Reward**: see :mod:`terrain_env.tasks.velocity`; terms in ``info["reward_<term>"]``.
-
-    **Info**: ``sensors`` [frame_skip, channels] (names ``sensor_channels``, 400 Hz; foot
-    velocities from the noisy joint encoders via the leg Jacobian), ``terrain``,
-    ``terrain_labels`` (roughness, slippage, softness, slope; NaN masked), ``feet_terrain``,
-    ``command`` (the task's target velocity; the stream's ``cmd_*`` columns hold the gait
-    command the controller executes in gait mode, the target in joints mode), ``position``,
-    ``velocity``, ``foot_slip`` (m over the step), ``termination``
-    (None, "finished" (reached the far end: no penalty), "tilted", "fell_low", "off_arena",
-    "physics_error"), ``physics_error``.
-
-    **Arguments**: ``layout``, ``task``, ``action_mode``, ``frame_skip``, ``sensor_noise``,
-    ``task_config`` (``VelocityConfig`` or dict), ``xml_file`` + ``robot_spec`` (a user MJCF:
-    see ``QuadrupedSpec``), ``kp``/``kv`` (actuator gains, None = the model's), ``texture_seed``,
-    ``render_mode``. Version history: v0 first release.
-    """
-
-    extra_channels = FOOT_VEL_CHANNELS + CMD_CHANNELS
+    extra_channels = FOOT_VEL_CHANNELS + COMMAND_CHANNELS
     stream_sensors = STREAM_SENSORS
 
     def __init__(
@@ -97,32 +63,25 @@ class QuadrupedEnv(TerrainEnv):
         height: int = 360,
     ):
         check_choice("task", task, TASKS)
-        check_choice("action_mode", action_mode, ACTION_MODES)
-        self.task = task
+        check_choice("action_mode", action_mode, quad.ACTION_MODES)
         self.action_mode = action_mode
-        self.task_config = VelocityConfig.from_any(task_config)
+        self.observation = quad.observation_layout(action_mode)
+        self.task = TASKS[task](task_config)
+        self.task_config = self.task.config
         self.robot_spec = QuadrupedSpec.from_dict(robot_spec)
         self.robot_xml = str(xml_file) if xml_file is not None else str(QUADRUPED_XML)
         # validate the user model before anything else, with errors naming the missing part
         self._template = QuadrupedModel.load(self.robot_xml, self.robot_spec)
         self.kp, self.kv = kp, kv
-        self._task = VelocityTask(self.task_config)
         super().__init__(layout, frame_skip, sensor_noise, noise_overrides, texture_seed,
                          render_mode, width, height)
-        n_act = 6 if action_mode == "gait" else 12
+        n_act = quad.ACTION_MODES[action_mode][0]
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
-        fields_ = (("gravity", 3), ("gyro", 3), ("joint_pos", 12), ("joint_vel", 12),
-                   ("foot_contact", 4), ("command", 3), ("gait_phase", 2), ("last_action", n_act))
-        self.observation_structure: dict[str, slice] = {}
-        start = 0
-        for name, w in fields_:
-            self.observation_structure[name] = slice(start, start + w)
-            start += w
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(start,), dtype=np.float32)
         self._last_action = np.zeros(n_act)
-        self._obs_buf = np.zeros(start, np.float32)
+        self._obs_buf = np.zeros(self.observation.size, np.float32)
+        self._obs_off = self.observation.offsets(KERNEL_FIELDS)
         self._contact_n = self.task_config.contact_force_n
-        self._time = 0.0
+        self.foot_slip_sum = self.joint_power_sum = 0.0
 
     # -- model -------------------------------------------------------------------------------
     def _customise_spec(self, spec: mujoco.MjSpec) -> None:
@@ -195,7 +154,7 @@ class QuadrupedEnv(TerrainEnv):
         self._v_gyro = sd[self._cols["gyro"]]
         self._v_trunk_pos, self._v_trunk_mat = d.xpos[tid], d.xmat[tid]
         self._v_site_xpos = d.site_xpos
-        self._bounds = tuple(float(b) for b in self.arena.bounds)
+        self.arena_bounds = tuple(float(b) for b in self.arena.bounds)
         self._tiles = self.arena.tilemap.lookup_arrays()
         self._ids_buf = np.zeros(5, np.int64)
         self._foot_sites = np.asarray(self.robot.foot_site_ids, np.int64)
@@ -215,25 +174,16 @@ class QuadrupedEnv(TerrainEnv):
         mujoco.mj_forward(self.model, d)
         self._gait.reset(yaw)
 
-    # -- gymnasium API -----------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        self._reset_arena()
-        self._place_robot()
-        self.stream.reset(self.np_random)
-        self._task.reset(self.np_random)
-        self._time = 0.0
+    # -- robot hooks -------------------------------------------------------------------------
+    def _start_episode(self) -> np.ndarray:
         self._last_action = np.zeros(self.action_space.shape)
         ncmd = len(FOOT_VEL_CHANNELS)
-        self._extra[:, ncmd:] = 0.0 if self.action_mode == "gait" else self._task.command
+        self._extra[:, ncmd:] = 0.0 if self.action_mode == "gait" else self.task.command
         self._raw[:] = self.data.sensordata
-        sensors = self._sensors(self._raw)
-        return self._observation(sensors), self._info(sensors, 0.0, None)
+        return self._sensors(self._raw)
 
-    def step(self, action):
-        a = self._check_action(action)
+    def _apply_action(self, a: np.ndarray) -> None:
         d, dt = self.data, self.dt
-        cmd = self._task.command
         ncmd = len(FOOT_VEL_CHANNELS)
         if self.action_mode == "gait":
             gc = command_from_action(a, self._scale)
@@ -244,39 +194,17 @@ class QuadrupedEnv(TerrainEnv):
             joint_targets(self._stance, a, JOINT_ACTION_SCALE, self._q_lo, self._q_hi,
                           self._acts, self._ctrl)
             self._gait.phase = (self._gait.phase + 3.0 * dt) % 1.0
-            self._extra[:, ncmd:] = cmd  # no gait command: the task's target velocity
+            self._extra[:, ncmd:] = self.task.command  # no gait command: the task's target
         self._last_action = a
-        ok = self._simulate()
+
+    def _read_sensors(self) -> np.ndarray:
         raw = self._raw
         sensors = self._sensors(raw)
-        self._time += dt
-        sub_dt = self.model.opt.timestep
-        slip, power = slip_and_work(raw, self._ff.start, self._fv.start, self._tq.start,
-                                    self._jv.start, self.task_config.contact_force_n)
-        slip = slip * sub_dt if ok else 0.0
-        energy = power * sub_dt
-        termination = self._termination(ok)
-        fell = termination not in (None, "finished")  # a failure: fall, left the arena, NaN
-        if ok:
-            # gyro: trunk angular velocity in the trunk frame (noise-free, for the reward)
-            reward, terms = self._task.reward(self._heading_velocity(), self._v_gyro, slip, energy,
-                                              fell, dt)
-        else:
-            reward, terms = self._task.reward(np.zeros(2), np.zeros(3), 0.0, 0.0, True, dt)
-            terms = {k: (v if k == "fall" else 0.0) for k, v in terms.items()}
-            reward = float(sum(terms.values()))
-        self._task.update_command(self._time, self.np_random)
-        obs = self._observation(sensors) if ok else np.zeros(self.observation_space.shape,
-                                                             np.float32)
-        info = self._info(sensors, slip, termination)
-        keys = _REWARD_KEYS
-        for k, v in terms.items():
-            info[keys[k]] = v
-        if self.render_mode == "human":
-            self.render()
-        return obs, reward, termination is not None, False, info
+        self.foot_slip_sum, self.joint_power_sum = slip_and_work(
+            raw, self._ff.start, self._fv.start, self._tq.start, self._jv.start,
+            self._contact_n)
+        return sensors
 
-    # -- pieces ------------------------------------------------------------------------------
     def _sensors(self, raw: np.ndarray) -> np.ndarray:
         """Noisy stream; foot velocities from the (noisy) encoder columns, as on a robot."""
         s = self.stream.process(raw, self._extra)
@@ -284,35 +212,39 @@ class QuadrupedEnv(TerrainEnv):
                                                   self._ch["foot_vel_FL_x"])
         return s
 
-    def _heading_velocity(self) -> np.ndarray:
+    # -- measurements the task reads ---------------------------------------------------------
+    @property
+    def trunk_ang_vel(self) -> np.ndarray:
+        """Trunk angular velocity in the trunk frame (noise-free gyro site reading)."""
+        return self._v_gyro
+
+    def trunk_position(self) -> tuple[float, float, float]:
+        x, y, z = self._v_trunk_pos.tolist()
+        return x, y, z
+
+    def trunk_up_z(self) -> float:
+        """z component of the trunk's z axis (1 upright)."""
+        return float(self._v_trunk_mat[8])
+
+    def lowest_foot_z(self) -> float:
+        return lowest_z(self._v_site_xpos, self._foot_sites)
+
+    def heading_velocity(self) -> np.ndarray:
         """Trunk velocity (x, y) in the yaw-only heading frame."""
         w, x, y, z = self._v_quat.tolist()
-        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        yaw = yaw_of(w, x, y, z)
         vx, vy, _ = self._v_vel.tolist()
         c, s = math.cos(yaw), math.sin(yaw)
         return np.array([c * vx + s * vy, -s * vx + c * vy])
 
-    def _termination(self, ok: bool) -> str | None:
-        if not ok:
-            return "physics_error"
-        x, y, z = self._v_trunk_pos.tolist()
-        x0, x1, y0, y1 = self._bounds
-        if x >= x1 - FINISH_MARGIN_M and y0 <= y <= y1:
-            return "finished"
-        if not (x0 <= x <= x1 and y0 <= y <= y1):
-            return "off_arena"
-        feet_z = lowest_z(self._v_site_xpos, self._foot_sites)
-        up_z = float(self._v_trunk_mat[8])
-        return self._task.fallen(float(z), feet_z, up_z, self.robot.standing_height)
-
     def _observation(self, s: np.ndarray) -> np.ndarray:
         c, o = self._ch, self._obs_buf
         observation(s, self._v_quat, c["gyro_x"], c["joint_pos_FL_hip"], c["foot_force_FL"],
-                    self._stance, self._contact_n, self._task.command, self._gait.phase,
-                    self._last_action, o)
+                    self._stance, self._contact_n, self.task.command, self._gait.phase,
+                    self._last_action, self._obs_off, o)
         return o.copy()
 
-    def _info(self, sensors: np.ndarray, slip: float, termination: str | None) -> dict[str, Any]:
+    def _info(self, sensors: np.ndarray, termination: str | None) -> dict[str, Any]:
         x, y, z = self._v_trunk_pos.tolist()
         ids = self._ids_buf
         material_ids(self._v_site_xpos, self._foot_sites, *self._tiles, ids)
@@ -324,15 +256,41 @@ class QuadrupedEnv(TerrainEnv):
             "terrain": names[ids[4]] if ids[4] >= 0 else None,
             "terrain_labels": self.arena.label_table[ids[4]].copy(),
             "feet_terrain": tuple(names[k] if k >= 0 else None for k in ids[:4]),
-            "command": self._task.command.copy(),
+            "command": self.task.command.copy(),
             "position": np.array([x, y, z]),
             "velocity": self._v_vel.copy(),
-            "foot_slip": slip,
+            "foot_slip": self.task.slip_m,
             "termination": termination,
             "physics_error": termination == "physics_error",
         }
 
-    @property
-    def gait_fields(self) -> tuple[str, ...]:
-        """Names of the gait-mode action components, in order."""
-        return GAIT_ACTION_FIELDS
+
+QuadrupedEnv.__doc__ = env_docstring(
+    summary="""A 12-DoF quadruped (0.54 x 0.315 m, 9.9 kg, the size of paper 002's JueYing Lite2)
+tracks a commanded trunk velocity across a terrain layout without falling. Which gait
+(speed, step frequency and height) is best depends on the ground, so a terrain belief can
+pay. A user MJCF with the same leg structure works through ``xml_file`` + ``robot_spec``.""",
+    action_modes=quad.ACTION_MODES,
+    action_note="""Every action is Box(-1, 1). Joint targets go to MuJoCo position actuators
+(gains ``kp``, ``kv``; None keeps the model's).""",
+    observation=quad.observation_layout("gait"),
+    observation_note="""float32, from the noisy stream's last sample (in ``joints`` mode the
+last action has 12 entries). ``env.observation_structure`` maps each field to its slice.""",
+    terms=TERM_DOCS,
+    reward_note="""Weights are ``VelocityConfig`` fields (``task_config=``); each term is in
+``info["reward_<term>"]`` and they sum to the reward. The command is resampled every
+``resample_s`` seconds from ``vx_range``, ``vy_range`` and ``yaw_rate_range``.""",
+    starting_state="""Standing at x = 0 on the highest ground under the feet, lateral offset
+and heading uniform in +-0.05 (m, rad), joint angles within +-0.02 rad of the stance.""",
+    episode_end=TERMINATIONS,
+    info="""``sensors`` [frame_skip, channels] float32 stream at 400 Hz (names
+``env.sensor_channels``; foot velocities from the noisy encoders via the leg Jacobian; the
+``cmd_*`` columns hold the gait command executed in gait mode, the target in joints mode),
+``terrain``, ``terrain_labels`` (roughness, slippage, softness, slope; NaN where masked),
+``feet_terrain``, ``command`` (the task's target velocity), ``position``, ``velocity``,
+``foot_slip`` (m over the step), ``termination``, ``physics_error``, ``reward_<term>``.""",
+    arguments="""``layout``, ``task`` (``"velocity"``), ``action_mode``, ``frame_skip``,
+``sensor_noise``, ``task_config`` (``VelocityConfig`` or dict), ``xml_file`` +
+``robot_spec`` (a user MJCF: see ``QuadrupedSpec``), ``kp``/``kv``, ``noise_overrides``,
+``texture_seed``, ``render_mode``, ``width``, ``height``.""",
+)

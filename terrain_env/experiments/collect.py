@@ -45,7 +45,7 @@ def _make_env(robot: str, layout: TerrainLayout, variant: str | None = None):
 
 def _quadruped_action(motion: str, speed: float, t: float) -> tuple[np.ndarray, np.ndarray]:
     """Normalised gait action and the 6-D command it stands for."""
-    from terrain_env.robots.gait import GaitCommand, action_from_command
+    from terrain_env.robots.quadruped.gait import GaitCommand, action_from_command
 
     vx, vy, wz = speed, 0.0, 0.0
     if motion == "turning":

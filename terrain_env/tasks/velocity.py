@@ -12,14 +12,15 @@ Per control step of ``dt`` seconds (terms land in ``info`` as ``reward_<term>``,
 Why this shape: tracking rewards speed up to the command, so crawling loses; a fall costs the
 penalty plus every tracking reward left in the episode, so a gait that falls on ice or trips
 on bricks loses to a slower or higher-stepping one; slip and energy make the careful setting
-cost something on easy ground. Together they make the best gait depend on the terrain
-(docs/quadruped.md has the grid search that shows it).
+cost something on easy ground. Together they make the best gait depend on the terrain (the
+docs' quadruped page has the grid search that shows it).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -74,19 +75,32 @@ class VelocityConfig:
 
 
 TERMS = ("tracking", "yaw", "slip", "energy", "stability", "fall")
+#: reward term -> meaning (the env docstring's reward table)
+TERM_DOCS = {
+    "tracking": "w_track x exp(-|v_xy - c_xy|^2 / sigma_v^2) x dt, heading-frame velocity",
+    "yaw": "w_yaw x exp(-(w_z - c_wz)^2 / sigma_w^2) x dt",
+    "slip": "-w_slip x slip distance of the feet in contact, m",
+    "energy": "-w_energy x sum |tau qdot| dt, J",
+    "stability": "-w_stab x (w_x^2 + w_y^2) x dt, trunk roll and pitch rates",
+    "fall": "-fall_penalty when the trunk drops or tilts out of range or leaves the arena",
+}
+TERMINATIONS = ("finished", "off_arena", "tilted", "fell_low")
+FINISH_MARGIN_M = 0.3  # the course counts as done this close to the arena's far end
 
 
 class VelocityTask:
-    """Command schedule and reward of the velocity task; stateless apart from the command."""
+    """The ``velocity`` task on a ``QuadrupedEnv``: command schedule, reward, falls."""
 
-    def __init__(self, config: VelocityConfig) -> None:
-        self.config = config
+    name: ClassVar[str] = "velocity"
+    terms: ClassVar[tuple[str, ...]] = TERMS
+    failure_term: ClassVar[str] = "fall"
+
+    def __init__(self, config: VelocityConfig | dict | None = None) -> None:
+        self.config = VelocityConfig.from_any(config)
         self.command = np.zeros(6)  # (vx, vy, vz, wx, wy, wz), heading frame
+        self.time = 0.0
+        self.slip_m = 0.0  # foot slip distance over the last step, m
         self._next_resample = 0.0
-
-    def reset(self, rng: np.random.Generator) -> None:
-        self._next_resample = 0.0
-        self.update_command(0.0, rng)
 
     def update_command(self, t: float, rng: np.random.Generator) -> bool:
         """Resample the command when ``t`` reaches the next resample time; True if it did."""
@@ -98,35 +112,49 @@ class VelocityTask:
         self._next_resample = t + c.resample_s
         return True
 
-    def reward(
-        self,
-        v_heading: np.ndarray,  # [2] trunk velocity in the heading frame, m/s
-        ang_vel: np.ndarray,  # [3] trunk angular velocity (trunk frame), rad/s
-        slip_m: float,  # foot slip distance over the step, m
-        energy_j: float,  # mechanical work of the motors over the step, J
-        fell: bool,
-        dt: float,
-    ) -> tuple[float, dict[str, float]]:
-        """Reward of one control step and its terms (they sum to the reward)."""
-        c, cmd = self.config, self.command
-        e_v = float((v_heading[0] - cmd[0]) ** 2 + (v_heading[1] - cmd[1]) ** 2)
-        e_w = float((ang_vel[2] - cmd[5]) ** 2)
-        terms = {
-            "tracking": c.tracking_weight * math.exp(-e_v / c.tracking_sigma**2) * dt,
-            "yaw": c.yaw_weight * math.exp(-e_w / c.yaw_sigma**2) * dt,
-            "slip": -c.slip_weight * slip_m,
-            "energy": -c.energy_weight * energy_j,
-            "stability": -c.stability_weight * float(ang_vel[0] ** 2 + ang_vel[1] ** 2) * dt,
-            "fall": -c.fall_penalty if fell else 0.0,
-        }
-        return float(sum(terms.values())), terms
+    def initialize_episode(self, env: Any, rng: np.random.Generator) -> None:
+        self.time, self.slip_m, self._next_resample = 0.0, 0.0, 0.0
+        self.update_command(0.0, rng)
 
-    def fallen(self, trunk_z: float, lowest_foot_z: float, up_z: float,
-               standing_height: float) -> str | None:
-        """Why the robot counts as fallen ("fell_low", "tilted"), or None."""
+    def before_step(self, env: Any, action: np.ndarray) -> None:
+        pass
+
+    def after_step(self, env: Any, ok: bool, rng: np.random.Generator) -> None:
+        """Measure the step against the command it ran under, then advance the schedule."""
+        sub_dt = env.model.opt.timestep
+        self.time += env.dt
+        self.slip_m = env.foot_slip_sum * sub_dt if ok else 0.0
+        self._energy = env.joint_power_sum * sub_dt if ok else 0.0
+        # gyro: trunk angular velocity in the trunk frame (noise-free, for the reward)
+        v, w = (env.heading_velocity(), env.trunk_ang_vel) if ok else (np.zeros(2),
+                                                                       np.zeros(3))
+        cmd = self.command
+        self._e_v = float((v[0] - cmd[0]) ** 2 + (v[1] - cmd[1]) ** 2)
+        self._e_w = float((w[2] - cmd[5]) ** 2)
+        self._tilt_rate2 = float(w[0] ** 2 + w[1] ** 2)
+        self.update_command(self.time, rng)
+
+    def should_terminate(self, env: Any) -> str | None:
+        x, y, z = env.trunk_position()
+        x0, x1, y0, y1 = env.arena_bounds
+        if x >= x1 - FINISH_MARGIN_M and y0 <= y <= y1:
+            return "finished"
+        if not (x0 <= x <= x1 and y0 <= y <= y1):
+            return "off_arena"
         c = self.config
-        if up_z < np.cos(np.radians(c.max_tilt_deg)):
+        if env.trunk_up_z() < np.cos(np.radians(c.max_tilt_deg)):
             return "tilted"
-        if trunk_z - lowest_foot_z < c.min_height_frac * standing_height:
+        if z - env.lowest_foot_z() < c.min_height_frac * env.robot.standing_height:
             return "fell_low"
         return None
+
+    def reward_terms(self, env: Any, failed: bool) -> dict[str, float]:
+        c, dt = self.config, env.dt
+        return {
+            "tracking": c.tracking_weight * math.exp(-self._e_v / c.tracking_sigma**2) * dt,
+            "yaw": c.yaw_weight * math.exp(-self._e_w / c.yaw_sigma**2) * dt,
+            "slip": -c.slip_weight * self.slip_m,
+            "energy": -c.energy_weight * self._energy,
+            "stability": -c.stability_weight * self._tilt_rate2 * dt,
+            "fall": -c.fall_penalty if failed else 0.0,
+        }

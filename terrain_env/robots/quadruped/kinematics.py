@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from terrain_env.robots.leg_kernels import foot_velocities
+from terrain_env.robots.quadruped.kernels import foot_velocities
 
 
 @dataclass(frozen=True)

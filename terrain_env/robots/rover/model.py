@@ -1,4 +1,4 @@
-"""Wheeled rovers: constants, MJCF paths, skid-steer kinematics.
+"""Wheeled rovers: the variants' specs, MJCF paths, skid-steer kinematics, motor effects.
 
 Two variants (``RoverEnv(robot=...)``): ``"jackal"`` (default), Jackal-like, 17 kg, as in
 paper 000; ``"small"``, a 0.6 kg robot with 65 mm wheels like paper 001's (all four wheels
@@ -12,7 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-_ASSETS = Path(__file__).parent / "assets"
+from terrain_env.robots.rover.constants import MAX_SPEED, WHEEL_RADIUS
+
+_XMLS = Path(__file__).parent / "xmls"
 
 
 @dataclass(frozen=True)
@@ -40,8 +42,6 @@ class MotorEffects:
         k = self.mag_ut_per_nm / torque_scale
         mag = np.stack([left, right, left, right]) * k  # FL, FR, RL, RR
         return mag, np.full(4, self.gear_acc_per_nm / torque_scale)
-WHEELS = ("FL", "FR", "RL", "RR")
-LEFT = np.array([1.0, 0.0, 1.0, 0.0])  # FL, RL
 
 
 @dataclass(frozen=True)
@@ -76,8 +76,8 @@ class RoverSpec:
 
 
 ROVERS: dict[str, RoverSpec] = {
-    "jackal": RoverSpec("jackal", str(_ASSETS / "rover.xml"), 0.098, 0.375, 2.0),
-    "small": RoverSpec("small", str(_ASSETS / "rover_small.xml"), 0.0325, 0.14, 0.6,
+    "jackal": RoverSpec("jackal", str(_XMLS / "rover.xml"), WHEEL_RADIUS, 0.375, MAX_SPEED),
+    "small": RoverSpec("small", str(_XMLS / "rover_small.xml"), 0.0325, 0.14, 0.6,
                        max_yaw_rate=3.0, max_wheel_speed=25.0, start_height=0.06,
                        torque_scale=0.01),
 }
@@ -88,20 +88,3 @@ def get_rover(name: str) -> RoverSpec:
         return ROVERS[name]
     except KeyError:
         raise ValueError(f"unknown rover {name!r}; allowed: {sorted(ROVERS)}") from None
-
-
-# The default (Jackal-like) rover's numbers, for code that needs no variant.
-_J = ROVERS["jackal"]
-WHEEL_RADIUS, MAX_SPEED = _J.wheel_radius, _J.max_speed  # reference wheel, full drive speed
-YAW_KP = 3.0  # yaw-rate loop (velocity mode): proportional gain on the gyro error
-YAW_KI = 6.0  # 1/s, integral gain
-YAW_INT_MAX = 4.0  # rad/s, anti-windup bound of the integral term
-ACCEL_LIMIT = 1.0  # m/s^2, commanded speed rate limits (+ / -), scaled by max_speed / 2
-DECEL_LIMIT = 1.5
-
-STREAM_SENSORS = (
-    "acc", "gyro", "mag", "quat",
-    *(f"wheel_pos_{w}" for w in WHEELS), *(f"wheel_vel_{w}" for w in WHEELS),
-    *(f"torque_{w}" for w in WHEELS),
-)
-COMMAND_CHANNELS = ("cmd_vx", "cmd_wz")

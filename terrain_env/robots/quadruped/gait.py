@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from terrain_env.robots.leg_kernels import trot_targets
-from terrain_env.robots.quadruped import QuadrupedModel
+from terrain_env.robots.quadruped.kernels import trot_targets
+from terrain_env.robots.quadruped.model import QuadrupedModel
 
 LEG_PHASE = np.array([0.0, 0.5, 0.5, 0.0])  # FL, FR, RL, RR: trot
 

@@ -1,4 +1,4 @@
-"""Compiled per-step pieces of ``RoverEnv`` (numba; see ``terrain_env.sensors.kernels``).
+"""Compiled per-step pieces of the rover env (numba; see ``terrain_env.sensors.kernels``).
 
 Each replaced a handful of numpy calls on arrays of 4-30 values, where call overhead was the
 whole cost. Column arguments are start indices of contiguous groups of the raw sensordata
@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 
 from numba import njit
+
+from terrain_env.utils.quaternion import pitch_of, roll_of
 
 
 @njit(cache=True)
@@ -50,9 +52,10 @@ def power_and_slip(raw, wvel0, trq0, vel_col, rim_weights):
 
 
 @njit(cache=True)
-def observation_stats(s, acc0, gyro0, quat0, wvel0, trq0, radius, obs):
-    """Fill the stream-derived fields of the observation (see ``rover.OBS_FIELDS``):
-    speed estimate, gyro/acc means, acc std, roll/pitch (last sample), torque means."""
+def observation_stats(s, acc0, gyro0, quat0, wvel0, trq0, radius, off, obs):
+    """Fill the stream-derived fields of the observation: speed estimate, gyro/acc means, acc
+    std, roll/pitch (last sample), torque means. ``off``: their offsets in ``obs``, in that
+    order (``OBSERVATION.offsets(STREAM_FIELDS)``)."""
     n = s.shape[0]
     inv = 1.0 / n
     speed = 0.0
@@ -64,8 +67,8 @@ def observation_stats(s, acc0, gyro0, quat0, wvel0, trq0, radius, obs):
         t = 0.0
         for i in range(n):
             t += s[i, trq0 + w]
-        obs[15 + w] = t * inv
-    obs[0] = speed * inv * radius / 4
+        obs[off[5] + w] = t * inv
+    obs[off[0]] = speed * inv * radius / 4
     for a in range(3):
         g, m = 0.0, 0.0
         for i in range(n):
@@ -76,10 +79,10 @@ def observation_stats(s, acc0, gyro0, quat0, wvel0, trq0, radius, obs):
         for i in range(n):
             d = s[i, acc0 + a] - m
             var += d * d
-        obs[2 + a] = g * inv
-        obs[5 + a] = m
-        obs[8 + a] = math.sqrt(var * inv)
+        obs[off[1] + a] = g * inv
+        obs[off[2] + a] = m
+        obs[off[3] + a] = math.sqrt(var * inv)
     w, x = float(s[n - 1, quat0]), float(s[n - 1, quat0 + 1])
     y, z = float(s[n - 1, quat0 + 2]), float(s[n - 1, quat0 + 3])
-    obs[11] = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    obs[12] = math.asin(min(max(2 * (w * y - z * x), -1.0), 1.0))
+    obs[off[4]] = roll_of(w, x, y, z)
+    obs[off[4] + 1] = pitch_of(w, x, y, z)

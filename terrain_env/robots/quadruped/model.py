@@ -1,6 +1,6 @@
 """The 12-DoF quadruped: names, asset path, and the spec that lets users bring their own MJCF.
 
-Our model (``assets/quadruped.xml``) has the size and mass of the JueYing Lite2 of paper 002:
+Our model (``xmls/quadruped.xml``) has the size and mass of the JueYing Lite2 of paper 002:
 0.54 x 0.315 m, 0.355 m tall standing, 9.9 kg (trunk 5.6 kg; per leg hip 0.40, thigh 0.55,
 shank 0.13 kg; 0.20 m thigh and shank; 2 cm foot spheres), position actuators kp 80 kv 2 with
 torque limits 20/25/30 Nm, 400 Hz implicitfast physics.
@@ -19,18 +19,17 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from terrain_env.robots.leg_kinematics import LegGeometry, LegKinematics
+from terrain_env.robots.quadruped.constants import (
+    FOOT_GEOMS,
+    FOOT_SITES,
+    IMU_SITE,
+    JOINT_NAMES,
+)
+from terrain_env.robots.quadruped.kinematics import LegGeometry, LegKinematics
 
-ASSETS = Path(__file__).resolve().parent / "assets"
-QUADRUPED_XML = ASSETS / "quadruped.xml"
-QUADRUPED_SCALED_XML = ASSETS / "quadruped_scaled.xml"
-
-LEGS: tuple[str, ...] = ("FL", "FR", "RL", "RR")
-LEG_JOINTS: tuple[str, ...] = ("hip", "thigh", "calf")
-JOINT_NAMES: tuple[str, ...] = tuple(f"{leg}_{j}_joint" for leg in LEGS for j in LEG_JOINTS)
-FOOT_GEOMS: tuple[str, ...] = tuple(f"{leg}_foot" for leg in LEGS)
-FOOT_SITES: tuple[str, ...] = tuple(f"{leg}_foot_site" for leg in LEGS)
-IMU_SITE = "imu"
+XMLS = Path(__file__).resolve().parent / "xmls"
+QUADRUPED_XML = XMLS / "quadruped.xml"
+QUADRUPED_SCALED_XML = XMLS / "quadruped_scaled.xml"
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,55 @@
+"""The ``Task`` protocol: what a robot env asks of its task, in dm_control composer's lifecycle.
+
+``TerrainEnv.reset`` and ``TerrainEnv.step`` (written once, in :mod:`terrain_env.envs.base`)
+call a task at fixed points::
+
+    reset:  arena, robot placed, stream reset -> initialize_episode(env, rng)
+    step:   before_step(env, action) -> robot acts, physics runs, stream read
+            -> after_step(env, ok, rng) -> should_terminate(env) (only when the physics is ok)
+            -> reward_terms(env, failed)
+
+The reward is the sum of named terms, each a small function of the step's measurements times
+its weight from the task's config (the ``weights`` mapping); every term lands in ``info`` as
+``reward_<term>``. When the physics blew up, every term but ``failure_term`` is zeroed by the
+env, so a broken step only pays the failure penalty.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class Task(Protocol):
+    """A task: its reward terms, termination and per-episode state (see the module docs)."""
+
+    #: name used by the envs' ``task=`` argument
+    name: ClassVar[str]
+    #: reward term names, in summation order
+    terms: ClassVar[tuple[str, ...]]
+    #: the term kept when the physics blew up (the failure penalty)
+    failure_term: ClassVar[str]
+
+    def initialize_episode(self, env: Any, rng: np.random.Generator) -> None:
+        """Reset the task's state once the robot is placed."""
+
+    def before_step(self, env: Any, action: np.ndarray) -> None:
+        """Record what the reward needs from before the physics (e.g. the start position)."""
+
+    def after_step(self, env: Any, ok: bool, rng: np.random.Generator) -> None:
+        """Measure the step (``ok``: the physics stayed finite) and advance the schedule."""
+
+    def should_terminate(self, env: Any) -> str | None:
+        """Why the episode ends now ("finished" is a success), or None."""
+
+    def reward_terms(self, env: Any, failed: bool) -> dict[str, float]:
+        """The step's weighted reward terms, in ``terms`` order (they sum to the reward)."""
+
+
+def check_terms(task: Task, terms: dict[str, float]) -> None:
+    """Raise if ``terms`` does not hold exactly the task's declared terms, in order (tests)."""
+    if tuple(terms) != tuple(task.terms):
+        raise ValueError(f"task {task.name!r} returned terms {list(terms)}, declared "
+                         f"{list(task.terms)}")
