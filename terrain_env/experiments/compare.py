@@ -6,8 +6,11 @@ textures and sensor noise), which makes per-seed differences paired. Seeds start
 tuned on; stripe layouts are shuffled, so each seed is a new course order. Writes under ``out``:
 ``episodes.csv`` (one row per episode), ``summary.csv`` and ``summary.md`` (per mode: mean
 return with a 95 % t interval, gap to blind with a paired 95 % interval, share of the
-blind-to-oracle gap closed), ``timeline_<layout>.png`` (belief vs true terrain along the course)
-and ``trajectory_<layout>.png`` (paths over the terrain map, coloured by believed material).
+blind-to-oracle gap closed) and the figures of :mod:`terrain_env.experiments.plots`:
+``timeline_<layout>.png`` (belief vs true terrain along the course), ``trajectory_<layout>.png``
+(paths over the terrain map, coloured by believed material), ``speed_<layout>.png`` (speed along
+the course per mode), ``belief_<layout>_<mode>.png`` (belief probabilities over time against the
+truth, where the trace holds them) and ``returns.png`` (return per mode, 95 % intervals).
 Rows and plots are labelled by belief name: ``none``, ``uniform``, ``oracle``, or a classifier's
 (``classifier:NAME=PATH``, or the file stem for ``classifier:PATH``), so several classifiers
 share one table. The statistics are in :mod:`terrain_env.experiments.summary`.
@@ -26,7 +29,7 @@ import numpy as np
 from tqdm import tqdm
 
 from classifiers.base import LABEL_NAMES
-from terrain_env.experiments.files import save_figure, write_atomic
+from terrain_env.experiments.files import write_atomic
 from terrain_env.experiments.summary import BLIND_MODES, ci95, csv_text, markdown, summarise
 from terrain_env.terrain.layout import PRESETS, TerrainLayout
 from terrain_env.wrappers.belief import SOURCES, find_belief
@@ -270,72 +273,21 @@ def _job(args: tuple) -> dict:
 
 
 # -- plots -------------------------------------------------------------------------------------
-def _colour(name: str | None) -> tuple:
-    from terrain_env.terrain.materials import MATERIALS
+def _plot(robot: str, controller: str, rows: list[dict], traces: dict, out: Path,
+          seed_offset: int) -> None:
+    """The figures of :mod:`terrain_env.experiments.plots`; traces are the first seed's."""
+    from terrain_env.experiments import plots
 
-    return MATERIALS[name].rgba if name in MATERIALS else (1.0, 1.0, 1.0, 1.0)
-
-
-def plot_timeline(traces: dict, path: Path, title: str) -> None:
-    """Per mode: true material (upper band) and believed argmax (lower band) along the course."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    modes = [m for m, t in traces.items() if any(b is not None for b in t["believed"])]
-    modes = modes or list(traces)[:1]
-    fig, axes = plt.subplots(len(modes), 1, figsize=(11, 1.6 * len(modes) + 0.8), squeeze=False)
-    for ax, m in zip(axes[:, 0], modes, strict=True):
-        t = traces[m]
-        x = np.asarray(t["x"])
-        dx = np.diff(x, append=x[-1] if len(x) else 0)
-        for row, key in ((1, "true"), (0, "believed")):
-            ax.bar(x, 0.9, width=np.maximum(dx, 1e-3), bottom=row, align="edge",
-                   color=[_colour(n) for n in t[key]], linewidth=0)
-        ax.plot(x, np.asarray(t["p"]) * 0.9, "k-", lw=0.6, label="max belief")
-        ax.set_yticks([0.45, 1.45], ["believed", "true"])
-        ax.set_ylabel(m)
-    names = sorted({n for t in traces.values() for n in t["true"] + t["believed"] if n})
-    handles = [plt.Rectangle((0, 0), 1, 1, color=_colour(n)) for n in names]
-    axes[0, 0].legend(handles, names, ncol=min(len(names), 8), fontsize=7, loc="lower left",
-                      bbox_to_anchor=(0, 1.02))
-    axes[-1, 0].set_xlabel("course x (m)")
-    fig.suptitle(title, y=0.995, fontsize=9)
-    fig.tight_layout()
-    save_figure(fig, path)
-    plt.close(fig)
-
-
-def plot_trajectory(traces: dict, path: Path, title: str) -> None:
-    """Terrain map (tiles in material colours) with each mode's path, dots = believed material."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(11, 3.2))
-    xe, ye, mats, tiles = next(iter(traces.values()))["map"]
-    for i in range(len(xe) - 1):
-        for j in range(len(ye) - 1):
-            ax.add_patch(plt.Rectangle((xe[i], ye[j]), xe[i + 1] - xe[i], ye[j + 1] - ye[j],
-                                       color=_colour(mats[tiles[i, j]]), alpha=0.5, lw=0))
-            ax.text((xe[i] + xe[i + 1]) / 2, ye[-1] - 0.3, mats[tiles[i, j]], ha="center",
-                    fontsize=7)
-    for k, (m, t) in enumerate(traces.items()):
-        x, y = np.asarray(t["x"]), np.asarray(t["y"]) + 0.25 * (k - (len(traces) - 1) / 2)
-        ax.plot(x, y, "k-", lw=0.5)
-        ax.scatter(x[::5], y[::5], s=5, c=[_colour(n or "") for n in t["believed"][::5]],
-                   edgecolors="none")
-        ax.text(x[0] - 0.2, y[0], m, ha="right", fontsize=7)
-    ax.set_xlim(xe[0] - 2.5, xe[-1])
-    ax.set_ylim(ye[0], ye[-1])
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m), modes offset")
-    ax.set_title(title + " (dots: believed material)", fontsize=9)
-    fig.tight_layout()
-    save_figure(fig, path)
-    plt.close(fig)
+    for name, tr in traces.items():
+        title = f"{robot} on {name}, seed {seed_offset}"
+        plots.plot_timeline(tr, out / f"timeline_{name}.png", title)
+        plots.plot_trajectory(tr, out / f"trajectory_{name}.png", title)
+        if any(np.isfinite(np.asarray(t["speed"], float)).any() for t in tr.values()):
+            plots.plot_speed(tr, out / f"speed_{name}.png", title)
+        for m, t in tr.items():
+            if any(b is not None for b in t.get("probs", ())):
+                plots.plot_belief(t, out / f"belief_{name}_{m}.png", f"{title}, belief {m}")
+    plots.plot_returns(rows, out / "returns.png", f"{robot}, controller {Path(controller).name}")
 
 
 # -- driver ------------------------------------------------------------------------------------
@@ -383,8 +335,5 @@ def compare(robot: str, controller: str, beliefs: str | Sequence[str],
     write_atomic(out / "summary.csv", csv_text(summary))
     write_atomic(out / "summary.md", markdown(summary) + "\n")
     if plots:
-        for name, tr in traces.items():
-            plot_timeline(tr, out / f"timeline_{name}.png", f"{robot} on {name}, seed "
-                          f"{seed_offset}")
-            plot_trajectory(tr, out / f"trajectory_{name}.png", f"{robot} on {name}")
+        _plot(robot, controller, rows, traces, out, seed_offset)
     return summary
