@@ -45,7 +45,8 @@ CONDITION_LAYOUTS: dict[str, dict] = {
              "shuffle": True},
 }
 # the default grid keeps every optimum inside it (a 3 x 3 x 3 grid up to 1.2 x and 3.5 Hz had
-# them on its edge); the trot's limits are terrain_env.robots.quadruped.gait.GAIT_RANGES (vx <= 1.2 m/s)
+# them on its edge); the trot's limits are terrain_env.robots.quadruped.gait.GAIT_RANGES
+# (vx <= 1.2 m/s)
 SPEED_FACTORS = (0.6, 0.9, 1.2, 1.5)
 STEP_HEIGHTS = (0.04, 0.07, 0.10)
 STEP_FREQS = (2.5, 3.0, 3.5, 4.0)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from terrain_env.robots import rover
-from terrain_env.robots.rover import kernels as rk
-from terrain_env.robots.quadruped.kernels import foot_velocities
 from terrain_env.robots.quadruped import QuadrupedModel
+from terrain_env.robots.quadruped.kernels import foot_velocities
+from terrain_env.robots.rover import kernels as rk
 from terrain_env.sensors import kernels
 from terrain_env.sensors.noise import ChannelNoise, SensorNoise
 from terrain_env.tasks.traverse import VibrationMeter, _vibration
@@ -98,8 +98,8 @@ def test_rover_observation_stats_match_numpy() -> None:
                                rtol=1e-5)
     np.testing.assert_allclose(f["torque_mean"], m[14:18], rtol=1e-6)
     w, x, y, z = s[-1, 6:10].astype(np.float64)
-    assert f["roll_pitch"][0] == pytest.approx(np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
-                                    abs=1e-6)
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    assert f["roll_pitch"][0] == pytest.approx(roll, abs=1e-6)
 
 
 def test_material_ids_and_power_slip_match_numpy() -> None:

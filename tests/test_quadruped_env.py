@@ -10,8 +10,8 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from terrain_env.envs.quadruped import QuadrupedEnv
-from terrain_env.robots.quadruped.gait import GaitCommand, action_from_command
 from terrain_env.robots.quadruped import QUADRUPED_SCALED_XML
+from terrain_env.robots.quadruped.gait import GaitCommand, action_from_command
 
 LEGS = ("FL", "FR", "RL", "RR")
 CONCRETE = {"kind": "stripes", "materials": ["concrete"], "length_m": 10.0}

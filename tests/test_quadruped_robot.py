@@ -6,17 +6,17 @@ import mujoco
 import numpy as np
 import pytest
 
-from terrain_env.robots.quadruped.gait import (
-    GaitCommand,
-    TrotGenerator,
-    action_from_command,
-    command_from_action,
-)
 from terrain_env.robots.quadruped import (
     QUADRUPED_SCALED_XML,
     QUADRUPED_XML,
     QuadrupedModel,
     QuadrupedSpec,
+)
+from terrain_env.robots.quadruped.gait import (
+    GaitCommand,
+    TrotGenerator,
+    action_from_command,
+    command_from_action,
 )
 
 LEGS = ("FL", "FR", "RL", "RR")

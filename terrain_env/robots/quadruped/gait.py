@@ -22,6 +22,7 @@ import numpy as np
 
 from terrain_env.robots.quadruped.kernels import trot_targets
 from terrain_env.robots.quadruped.model import QuadrupedModel
+from terrain_env.utils.quaternion import pitch_of, roll_of, yaw_of
 
 LEG_PHASE = np.array([0.0, 0.5, 0.5, 0.0])  # FL, FR, RL, RR: trot
 
@@ -81,15 +82,6 @@ def action_from_command(cmd: GaitCommand, scale: float = 1.0) -> np.ndarray:
             v = v / scale
         out[k] = 2.0 * (v - lo) / (hi - lo) - 1.0
     return np.clip(out, -1.0, 1.0)
-
-
-def _quat_to_rpy(quat: np.ndarray) -> tuple[float, float, float]:
-    """Roll, pitch, yaw (ZYX) of a MuJoCo quaternion (w, x, y, z)."""
-    w, x, y, z = quat.tolist() if isinstance(quat, np.ndarray) else (float(v) for v in quat)
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(min(1.0, max(-1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 class TrotGenerator:
@@ -183,7 +175,8 @@ class TrotGenerator:
         a 20 ms control step walks as well as interpolating it (tested), and costs one IK call.
         """
         cmd = self._smooth(cmd, duration)
-        roll, pitch, yaw = _quat_to_rpy(quat)
+        w, x, y, z = quat.tolist() if isinstance(quat, np.ndarray) else (float(v) for v in quat)
+        roll, pitch, yaw = roll_of(w, x, y, z), pitch_of(w, x, y, z), yaw_of(w, x, y, z)
         self.heading += cmd.yaw_rate * duration
         err = (self.heading - yaw + math.pi) % (2.0 * math.pi) - math.pi
         self.yaw_rate_cmd = min(2.0, max(-2.0, cmd.yaw_rate + self.yaw_gain * err))
