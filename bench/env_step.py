@@ -88,13 +88,41 @@ def cases(models: dict[str, str]):
     return out
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--steps", type=int, default=1500)
-    ap.add_argument("--repeats", type=int, default=3)
+def _positive_int(text: str) -> int:
+    if not (text.strip().isdigit() and int(text) > 0):
+        raise argparse.ArgumentTypeError(f"expected a whole number > 0, got {text!r}")
+    return int(text)
+
+
+def _name_model(text: str) -> str:
+    name, sep, model = text.partition("=")
+    if not (sep and name and model):
+        raise argparse.ArgumentTypeError(f"expected NAME=MODEL (e.g. sarcevic2023=runs/m."
+                                         f"safetensors), got {text!r}")
+    return text
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The benchmark's options, shared with ``terrain-env bench`` (which loads this file)."""
+    ap.add_argument("--steps", type=_positive_int, default=1500,
+                    help="env steps per repeat (fewer if the episode ends first)")
+    ap.add_argument("--repeats", type=_positive_int, default=3,
+                    help="repeats per case, reset seeds 0..REPEATS-1; the fastest one counts")
     ap.add_argument("--belief", action="append", default=[], metavar="NAME=MODEL",
-                    help="also time the env with this saved classifier in the loop")
-    args = ap.parse_args()
+                    type=_name_model,
+                    help="also time the env with this saved classifier in the loop "
+                         "(repeatable; NAME fusion2025 runs on the quadruped)")
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    add_arguments(ap)
+    run(ap.parse_args(argv))
+
+
+def run(args: argparse.Namespace) -> None:
+    """Print the table for ``args`` (``steps``, ``repeats``, ``belief``: NAME=MODEL list)."""
     models = dict(b.split("=", 1) for b in args.belief)
     print(f"machine: {platform.processor() or platform.machine()}, python "
           f"{platform.python_version()}, mujoco {mujoco.__version__}")
