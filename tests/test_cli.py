@@ -89,10 +89,14 @@ def test_examples_parse(command: str) -> None:
         assert args.command == command
 
 
-def test_version_from_the_console_script() -> None:
+def _console() -> list[str]:
+    """The installed ``terrain-env`` script (``python -m terrain_env.cli`` if not installed)."""
     script = Path(sys.executable).with_name("terrain-env")
-    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "terrain_env.cli"]
-    res = subprocess.run([*cmd, "--version"], capture_output=True, text=True, timeout=60)
+    return [str(script)] if script.exists() else [sys.executable, "-m", "terrain_env.cli"]
+
+
+def test_version_from_the_console_script() -> None:
+    res = subprocess.run([*_console(), "--version"], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and res.stdout.strip() == f"terrain-env {terrain_env.__version__}"
 
 
@@ -136,9 +140,7 @@ def test_bad_input_gives_one_error_line(argv: list[str], match: str, capsys, tmp
     (["evaluate", "--model", "/no/m.safetensors", "--dataset", "d.h5"], "--model: no such file"),
 ])
 def test_bad_input_through_the_console_script(argv: list[str], match: str, tmp_path) -> None:
-    script = Path(sys.executable).with_name("terrain-env")
-    cmd = [str(script)] if script.exists() else [sys.executable, "-m", "terrain_env.cli"]
-    res = subprocess.run([*cmd, *argv], capture_output=True, text=True, timeout=120,
+    res = subprocess.run([*_console(), *argv], capture_output=True, text=True, timeout=120,
                          cwd=tmp_path)
     _one_error_line(res.returncode, res.stdout, res.stderr, match)
 
@@ -235,3 +237,24 @@ def test_git_revision_is_this_checkout_or_absent() -> None:
         assert rev == head
     else:
         assert rev is None
+
+
+def test_video_passes_its_options_and_records(tmp_path, capsys, monkeypatch) -> None:
+    from terrain_env.experiments import video
+
+    calls = []
+
+    def fake(robot, layout, belief, controller, seed, seconds, out, **kw):
+        calls.append((robot, layout, belief, controller, seed, seconds, out, kw))
+        Path(out).write_bytes(b"mp4")
+        return {"path": str(out), "frames": 25, "fps": 25.0, "seconds": 1.0}
+
+    monkeypatch.setattr(video, "render_video", fake)
+    out = tmp_path / "q.mp4"
+    code, stdout, _ = _run(["video", "--robot", "quadruped", "--belief", "none", "--seed", "3",
+                            "--seconds", "1", "--fps", "25", "--out", str(out)], capsys)
+    assert code == 0
+    assert calls == [("quadruped", "fusion2025", "none", "scripted", 3, 1.0, str(out),
+                      {"fps": 25.0, "width": 640, "height": 480, "rover_mode": "argmax"})]
+    assert "video: frames 25, fps 25, seconds 1" in stdout and "seeds: seed 3" in stdout
+    assert json.loads((tmp_path / "q.mp4.run.json").read_text())["outputs"] == [str(out)]

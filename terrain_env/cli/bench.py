@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> Outcome:
     tee = _Tee(sys.stdout)
     with contextlib.redirect_stdout(tee):
         script().run(args)
-    from terrain_env.experiments.files import write_atomic
+    from terrain_env.utils.files import write_atomic
 
     out = Path(args.out)
     write_atomic(out, tee.copy.getvalue())

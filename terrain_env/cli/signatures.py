@@ -30,8 +30,8 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
 
 
 def run(args: argparse.Namespace) -> Outcome:
-    from terrain_env.experiments.files import write_atomic
     from terrain_env.experiments.signatures import markdown_table, measure_all
+    from terrain_env.utils.files import write_atomic
 
     kw = {"speed": args.speed, "seed": args.seed, "lane_assist": not args.straight}
     rows = measure_all(args.materials, **kw) if args.materials else measure_all(**kw)

@@ -28,10 +28,10 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from classifiers.base import LABEL_NAMES
-from terrain_env.experiments.files import write_atomic
 from terrain_env.experiments.summary import BLIND_MODES, ci95, csv_text, markdown, summarise
+from terrain_env.terrain.labels import LABEL_NAMES
 from terrain_env.terrain.layout import PRESETS, TerrainLayout
+from terrain_env.utils.files import write_atomic
 from terrain_env.wrappers.belief import SOURCES, find_belief
 
 ROBOTS = ("rover", "quadruped")

@@ -21,7 +21,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from terrain_env.experiments.files import write_atomic
+from terrain_env.utils.files import json_default, write_atomic
 
 RECORD_NAME = "run.json"
 PACKAGES = ("terrain-gym", "numpy", "mujoco", "gymnasium", "torch", "stable-baselines3",
@@ -66,13 +66,14 @@ def _arguments(args: argparse.Namespace | Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _jsonable(o: Any) -> Any:
-    if isinstance(o, os.PathLike):
-        return os.fspath(o)
-    if isinstance(o, (set, frozenset, range)):
+    """Seed ranges as lists; a value JSON cannot hold as its repr (a finished run's record
+    must not fail on an odd argument)."""
+    if isinstance(o, range):
         return list(o)
-    if hasattr(o, "item") and hasattr(o, "dtype"):  # a numpy scalar
-        return o.item()
-    return str(o)
+    try:
+        return json_default(o)
+    except TypeError:
+        return repr(o)
 
 
 def write_run_record(path: str | os.PathLike, args: argparse.Namespace | Mapping[str, Any],
