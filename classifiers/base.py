@@ -1,6 +1,6 @@
 """Interfaces shared by every terrain classifier, and the registry of named methods.
 
-Two protocols (DESIGN section 5):
+Two protocols:
 
 * window classifiers follow scikit-learn: ``fit(X, y) -> self``, ``predict_proba``, ``predict``,
   learned state ends in ``_``. ``X`` is ``[n_windows, n_samples, n_channels]`` whose columns are

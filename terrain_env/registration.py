@@ -1,15 +1,15 @@
 """Entry points of the registered ids: build a robot env and apply ``belief=...``.
 
 ``gym.make("terrain_env/Rover-v0", belief="oracle")`` calls :func:`make_rover`, which builds
-``RoverEnv(**kwargs)`` and wraps it in ``TerrainBelief`` (inside gymnasium's ``TimeLimit``, so
-the time limit and the env checker see the belief too). ``belief=None`` (default) returns the
-bare env; ``belief_kwargs`` go to ``TerrainBelief`` (window_s, hop_s, smoothing, classes).
+``RoverEnv(**kwargs)`` and wraps it in ``TerrainBelief`` (inside gymnasium's wrappers, so the
+env checker sees the belief too). ``belief=None`` (default) returns the bare env;
+``belief_kwargs`` go to ``TerrainBelief`` (window_s, hop_s, smoothing, classes).
 ``obs_fields=[...]`` keeps only those fields of the env's own observation
 (``ObservationFields``, below the belief: a belief is appended after them).
 
-The registered time limits are env steps at the default ``frame_skip`` (rover 6000 = 120 s,
-quadruped 1500 = 30 s); with another ``frame_skip`` pass ``max_episode_steps`` to keep the
-same seconds (:func:`time_limit_steps` computes it; ``compare`` and ``policies.rl`` do so).
+Time limits are seconds of simulated time owned by the task (``time_limit_s``: rover 120 s,
+quadruped 30 s): the envs truncate themselves, so the limit holds at any ``frame_skip``.
+:func:`time_limit_steps` gives it in control steps.
 """
 
 from __future__ import annotations
@@ -18,24 +18,30 @@ from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from gymnasium.envs.registration import register
 
 ROVER_ID = "terrain_env/Rover-v0"
 QUADRUPED_ID = "terrain_env/Quadruped-v0"
 ENV_IDS = (ROVER_ID, QUADRUPED_ID)
+PHYSICS_HZ = 400  # the robots' MJCF timestep (1 / 0.0025 s)
+
+
+def cls_tasks(cls: type) -> dict[str, type]:
+    """The tasks an env class accepts (name -> Task class)."""
+    import sys
+
+    return sys.modules[cls.__module__].TASKS
 
 
 def register_envs() -> None:
     """Register the env ids (idempotent: importing ``terrain_env`` twice is harmless)."""
     if ROVER_ID in gym.registry:
         return
-    # 120 s: even the slowest scheduled speed finishes a preset course
-    register(id=ROVER_ID, entry_point="terrain_env.registration:make_rover",
-             max_episode_steps=6000)
-    # 30 s, a fixed horizon: the velocity task pays per second, so an episode that ended at the
-    # course's end would pay a slow robot more; presets are long enough not to be finished
-    register(id=QUADRUPED_ID, entry_point="terrain_env.registration:make_quadruped",
-             max_episode_steps=1500)
+    # No max_episode_steps: the envs truncate after their task's time_limit_s (rover 120 s,
+    # quadruped 30 s) at any frame_skip; gym.make(..., max_episode_steps=N) can still cut short.
+    register(id=ROVER_ID, entry_point="terrain_env.registration:make_rover")
+    register(id=QUADRUPED_ID, entry_point="terrain_env.registration:make_quadruped")
 
 
 def wrap_belief(env: gym.Env, belief: Any = None, belief_kwargs: dict | None = None,
@@ -59,21 +65,24 @@ def wrap_belief(env: gym.Env, belief: Any = None, belief_kwargs: dict | None = N
 
 
 def time_limit_steps(env_id: str, frame_skip: int | None = None) -> int:
-    """The registered time limit of ``env_id`` in steps of ``frame_skip`` (same seconds)."""
+    """The episode length of ``env_id`` in control steps of ``frame_skip`` (None: the env's
+    default), at the models' 400 Hz physics; the envs truncate there themselves."""
     import inspect
 
-    import terrain_env  # noqa: F401  (registers the ids)
     from terrain_env.envs.quadruped import QuadrupedEnv
     from terrain_env.envs.rover import RoverEnv
 
-    spec = gym.spec(env_id)
+    classes = {ROVER_ID: RoverEnv, QUADRUPED_ID: QuadrupedEnv}
+    if env_id not in classes:
+        raise ValueError(f"unknown env id {env_id!r}; allowed: {list(classes)}")
+    cls = classes[env_id]
+    params = inspect.signature(cls).parameters
     if frame_skip is None:
-        return int(spec.max_episode_steps)
-    if int(frame_skip) < 1:
-        raise ValueError(f"frame_skip must be >= 1, got {frame_skip!r}")
-    cls = {"terrain_env/Rover-v0": RoverEnv, "terrain_env/Quadruped-v0": QuadrupedEnv}[spec.id]
-    default = inspect.signature(cls).parameters["frame_skip"].default
-    return max(1, round(spec.max_episode_steps * default / int(frame_skip)))
+        frame_skip = params["frame_skip"].default
+    if not isinstance(frame_skip, int | np.integer) or frame_skip < 1:
+        raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
+    seconds = next(iter(cls_tasks(cls).values()))().config.time_limit_s
+    return max(1, round(seconds * PHYSICS_HZ / int(frame_skip)))
 
 
 def make_rover(belief: Any = None, belief_kwargs: dict | None = None,

@@ -100,10 +100,15 @@ def test_classifier_in_loop_equals_offline(model_path: str) -> None:
                           stream)
     assert [e for e, _ in offline] == ends and len(ends) > 10
     fs = env.unwrapped.frame_skip
+    # the belief lists the classes in the oracle's order (the layout's first), by name
+    layout = list(env.layout_classes)
+    known = [c for c in env.belief_classes if c in layout]
+    assert known == [c for c in layout if c in known]
+    order = [list(env.online.classes).index(c) for c in env.belief_classes]
     for step, b in enumerate(beliefs):  # the belief after a step = the last event before it
         done = [p for e, p in offline if e < (step + 1) * fs]
-        expected = done[-1] if done else np.full(len(env.belief_classes),
-                                                 1 / len(env.belief_classes))
+        expected = np.asarray(done[-1])[order] if done else np.full(
+            len(env.belief_classes), 1 / len(env.belief_classes))
         assert np.array_equal(b, expected.astype(np.float32))
 
 

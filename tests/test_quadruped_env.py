@@ -25,9 +25,9 @@ def _gait(vx: float, **kw) -> np.ndarray:
 def test_check_env(mode: str) -> None:
     env = QuadrupedEnv(layout="flat", action_mode=mode, texture_seed=0)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+        warnings.simplefilter("error")  # finite observation bounds: no warning left
         gym_check_env(env, skip_render_check=True)
-        sb3_check_env(env, warn=False)
+        sb3_check_env(env, warn=True)
 
 
 def test_stream_channels_and_info() -> None:

@@ -226,8 +226,17 @@ def test_time_limit_keeps_its_seconds_with_another_frame_skip():
     assert time_limit_steps("terrain_env/Rover-v0") == 6000  # 120 s at 50 Hz
     assert time_limit_steps("terrain_env/Rover-v0", 16) == 3000
     assert time_limit_steps("terrain_env/Quadruped-v0", 16) == 750
-    with pytest.raises(ValueError, match="frame_skip must be >= 1, got 0"):
+    with pytest.raises(ValueError, match="frame_skip must be a positive integer, got 0"):
         time_limit_steps("terrain_env/Rover-v0", 0)
     venv = make_vec("rover", env_kwargs={"frame_skip": 16}, layout=SHORT)
-    assert venv.envs[0].spec.max_episode_steps == 3000
+    assert venv.envs[0].unwrapped.max_episode_steps == 3000
     venv.close()
+    # the env truncates itself after its task's seconds, at any frame_skip, via gym.make too
+    env = gym.make("terrain_env/Rover-v0", layout=SHORT, frame_skip=40,
+                   task_config={"time_limit_s": 0.5})
+    env.reset(seed=0)
+    steps, truncated = 0, False
+    while not truncated:
+        *_, truncated, _ = env.step(np.zeros(2))
+        steps += 1
+    assert steps == 5 and env.unwrapped.metadata["render_fps"] == pytest.approx(10.0)

@@ -20,6 +20,8 @@ substep, and counts MuJoCo's own resets (bad qpos/qvel/qacc) as physics errors.
 
 from __future__ import annotations
 
+import os
+import sys
 import zlib
 
 import gymnasium as gym
@@ -38,6 +40,13 @@ from terrain_env.terrain.layout import TerrainLayout, TileMap
 RENDER_MODES = ("rgb_array", "human")
 _BADQPOS, _BADQVEL, _BADQACC = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                                 mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+def has_display() -> bool:
+    """Whether MuJoCo's interactive viewer can open a window here."""
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def check_choice(what: str, value, allowed) -> None:
@@ -79,6 +88,10 @@ class TerrainEnv(gym.Env):
             raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode {render_mode!r} not in {RENDER_MODES} or None")
+        if render_mode == "human" and not has_display():
+            # MuJoCo's viewer would exit the whole process at the first frame
+            raise ValueError("render_mode='human' needs a display (DISPLAY and WAYLAND_DISPLAY "
+                             "are unset); use render_mode='rgb_array' to render headless")
         self.layout = TerrainLayout.from_spec(layout)
         self.frame_skip = int(frame_skip)
         self.sensor_noise = bool(sensor_noise)
@@ -90,11 +103,16 @@ class TerrainEnv(gym.Env):
         self._arena_key: tuple | None = None
         # A first build defines the spaces; reset() rebuilds when the realised layout changes.
         self._build(self.layout.sample(np.random.default_rng(0)), np.random.default_rng(0))
-        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self._dt}
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self._dt,
+                         "render_modes": [m for m in RENDER_MODES
+                                          if m != "human" or has_display()]}
         self.observation_structure: dict[str, slice] = dict(self.observation.structure)
         low, high = self.observation.bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._reward_keys = {k: f"reward_{k}" for k in self.task.terms}
+        # the time limit is in seconds, so it holds at any frame_skip (truncation, not an end)
+        self.max_episode_steps = max(1, round(self.task.config.time_limit_s / self._dt))
+        self._elapsed = 0
         self._zero_obs = np.zeros(self.observation_space.shape, np.float32)
 
     # -- model building ----------------------------------------------------------------------
@@ -161,6 +179,7 @@ class TerrainEnv(gym.Env):
         self._place_robot()
         self.stream.reset(self.np_random)
         self.task.initialize_episode(self, self.np_random)
+        self._elapsed = 0
         sensors = self._start_episode()
         return self._observation(sensors), self._info(sensors, None)
 
@@ -185,7 +204,8 @@ class TerrainEnv(gym.Env):
             info[keys[k]] = v
         if self.render_mode == "human":
             self.render()
-        return obs, reward, termination is not None, False, info
+        self._elapsed += 1
+        return obs, reward, termination is not None, self._elapsed >= self.max_episode_steps, info
 
     # -- robot hooks -------------------------------------------------------------------------
     def _place_robot(self) -> None:

@@ -8,8 +8,9 @@ call a task at fixed points::
             -> after_step(env, ok, rng) -> should_terminate(env) (only when the physics is ok)
             -> reward_terms(env, failed)
 
-The reward is the sum of named terms, each a small function of the step's measurements times
-its weight from the task's config (the ``weights`` mapping); every term lands in ``info`` as
+Episodes are truncated after ``config.time_limit_s`` seconds of simulated time, whatever the
+``frame_skip``. The reward is the sum of named terms, each a small expression of the step's
+measurements times its weight from the task's config; every term lands in ``info`` as
 ``reward_<term>``. When the physics blew up, every term but ``failure_term`` is zeroed by the
 env, so a broken step only pays the failure penalty.
 """
@@ -31,6 +32,9 @@ class Task(Protocol):
     terms: ClassVar[tuple[str, ...]]
     #: the term kept when the physics blew up (the failure penalty)
     failure_term: ClassVar[str]
+
+    #: the task's settings; ``config.time_limit_s`` is the episode's length in seconds
+    config: Any
 
     def initialize_episode(self, env: Any, rng: np.random.Generator) -> None:
         """Reset the task's state once the robot is placed."""

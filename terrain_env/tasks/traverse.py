@@ -45,11 +45,15 @@ class TraverseConfig:
     max_tilt_deg: float = 45.0
     vibration_window_s: float = 0.1
     finish_margin_m: float = 0.3
+    time_limit_s: float = 120.0  # truncation: even the slowest scheduled speed finishes a preset
 
     def __post_init__(self) -> None:
         for k, v in self.__dict__.items():
             if not np.isfinite(v) or v < 0:
                 raise ValueError(f"traverse config {k} must be finite and >= 0, got {v!r}")
+        if self.time_limit_s <= 0:
+            raise ValueError(f"traverse config time_limit_s must be > 0, got "
+                             f"{self.time_limit_s!r}")
 
     @classmethod
     def from_any(cls, cfg: TraverseConfig | dict | None) -> TraverseConfig:

@@ -44,6 +44,9 @@ class VelocityConfig:
     min_height_frac: float = 0.5  # fall: trunk above the lowest foot < frac x standing height
     max_tilt_deg: float = 50.0  # fall: trunk tilt beyond this
     contact_force_n: float = 5.0  # foot counts as in contact above this normal force
+    # a fixed horizon: the task pays per second, so an episode that ended at the course's end
+    # would pay a slow robot more; presets are long enough not to be finished in 30 s
+    time_limit_s: float = 30.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -56,6 +59,9 @@ class VelocityConfig:
                     raise ValueError(f"velocity config {f.name} must be (lo, hi), got {v!r}")
             elif np.any(vals < 0):
                 raise ValueError(f"velocity config {f.name} must be >= 0, got {v!r}")
+        if self.time_limit_s <= 0:
+            raise ValueError(f"velocity config time_limit_s must be > 0, got "
+                             f"{self.time_limit_s!r}")
         if self.resample_s <= 0:
             raise ValueError(f"velocity config resample_s must be > 0, got {self.resample_s!r}")
 

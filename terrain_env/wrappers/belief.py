@@ -2,7 +2,7 @@
 
 The wrapper feeds every step's ``info["sensors"]`` (``[frame_skip, C]`` at ``sensor_rate_hz``)
 to an online classifier and appends the newest belief to the observation, so a controller or an
-RL policy can use what a real robot could know about the ground. Sources (DESIGN section 5):
+RL policy can use what a real robot could know about the ground. Sources:
 
 ======================  ========================================================================
 ``"none"``              observation unchanged (blind); info still has ``belief`` = None
@@ -15,11 +15,14 @@ classifier object       a fitted ``WindowClassifier`` (run by ``OnlineClassifier
 path                    a model saved by ``classifiers.io.save``
 ======================  ========================================================================
 
-Before the first full window the belief is uniform. ``info`` gains ``belief`` (the appended
-vector, None when blind), ``belief_age_s`` (seconds since the window the belief came from ended;
-0 for the oracle, inf before the first window) and ``belief_correct`` (argmax names the true
-material; multi-label: mean accuracy over the unmasked labels; None when there is no truth or
-no belief yet). Errors about the source are raised here, at construction, never mid-episode.
+Every source lists its classes by name in ``belief_classes``, in the oracle's order: the
+layout's materials first, then any other classes a classifier knows (its probabilities are
+reordered to match). Before the first full window the belief is uniform. ``info`` gains
+``belief`` (the appended vector, None when blind), ``belief_age_s`` (seconds since the window
+the belief came from ended; 0 for the oracle, inf before the first window) and
+``belief_correct`` (argmax names the true material; multi-label: mean accuracy over the
+unmasked labels; None when there is no truth or no belief yet). Errors about the source are
+raised here, at construction, never mid-episode.
 """
 
 from __future__ import annotations
@@ -78,6 +81,7 @@ class TerrainBelief(gym.Wrapper):
         self.smoothing = float(smoothing)
         self.online: OnlineTerrainClassifier | None = None
         self._cols: np.ndarray | None = None
+        self._perm: np.ndarray | None = None  # classifier order -> belief_classes order
         self.mode = self._resolve(source, classes, window_s, hop_s, torch_threads)
         self.multilabel = self.belief_classes == LABEL_NAMES
         n = len(self.belief_classes)
@@ -140,7 +144,16 @@ class TerrainBelief(gym.Wrapper):
         if tuple(online.channels) != self.env_channels:
             self._cols = np.array([self.env_channels.index(c) for c in online.channels])
         self.online = online
-        self.belief_classes = tuple(str(c) for c in online.classes)
+        classes = tuple(str(c) for c in online.classes)
+        self._perm = None
+        if classes != LABEL_NAMES:
+            # the oracle's order: the layout's materials first, then the classifier's others
+            order = [c for c in self.layout_classes if c in classes] + \
+                [c for c in classes if c not in self.layout_classes]
+            if order != list(classes):
+                self._perm = np.array([classes.index(c) for c in order])
+            classes = tuple(order)
+        self.belief_classes = classes
         if self.belief_classes != LABEL_NAMES:
             foreign = [c for c in self.layout_classes if c not in self.belief_classes]
             if foreign:
@@ -208,6 +221,8 @@ class TerrainBelief(gym.Wrapper):
                 b = self.online.update(s)
             if b is not None:
                 b = np.asarray(b, np.float32)
+                if self._perm is not None:
+                    b = b[self._perm]
                 if self.smoothing and self._has_belief:
                     b = (self.smoothing * self.belief + (1 - self.smoothing) * b).astype(
                         np.float32)

@@ -1,6 +1,6 @@
 """Trot generator: phase oscillator + cycloid swing + linear stance + leg IK -> joint targets.
 
-Diagonal pairs (FL+RR, FR+RL) alternate with duty factor 0.5. What made it walk (DESIGN 3):
+Diagonal pairs (FL+RR, FR+RL) alternate with duty factor 0.5. What made it walk:
 a cycloid fore-aft swing (a linear one lands the foot too fast and brakes the body), feet a few
 cm behind the hips, 3 Hz steps. Two IMU feedbacks fix what open loop cannot: heading (an
 open-loop trot drifts tens of degrees in 20 s on bricks) and trunk pitch/roll (on a 12 deg
