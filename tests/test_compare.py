@@ -138,3 +138,26 @@ def test_train_and_evaluate_cli(tmp_path, capsys) -> None:
     ev = json.loads((tmp_path / "ev.json").read_text())
     assert ev["window_s"] == 0.5 and len(ev["runs"]) == 2
     assert "accuracy" in capsys.readouterr().out
+
+
+class _ConstantSpeed:
+    """A user's controller: drives at a constant speed, whatever the belief."""
+
+    def __init__(self, env) -> None:
+        self.action = np.array([0.4, 0.0], np.float32)
+
+    def act(self, obs, info):
+        return self.action
+
+
+def test_python_controller_and_recorded_traces(tmp_path) -> None:
+    summary = cmp.compare("rover", _ConstantSpeed, "none,oracle", [SHORT], 1, tmp_path,
+                          max_steps=100, progress=False)
+    rows = _rows(tmp_path / "episodes.csv")
+    # the controller ignores the belief: both modes drive the same episode, same return
+    assert rows[0]["return"] == rows[1]["return"] and len(summary) == 2
+    assert (tmp_path / "belief_custom0_oracle.png").stat().st_size > 0
+    assert (tmp_path / "speed_custom0.png").stat().st_size > 0
+    with pytest.raises(ValueError, match="no act"):
+        cmp.compare("rover", lambda env: None, "none", [SHORT], 1, tmp_path / "x",
+                    max_steps=10, progress=False)

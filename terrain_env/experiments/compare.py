@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import multiprocessing as mp
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -198,19 +198,26 @@ def _make_env(robot: str, layout: dict, mode: BeliefMode, extra: dict,
                                                         env_kwargs.get("frame_skip")))
 
 
-def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, controller: str,
+def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode,
+                controller: str | Callable,
                 seed: int, oracle_kw: dict, rover_mode: str = "argmax",
                 record: bool = False, max_steps: int | None = None) -> dict:
     """One episode -> a row of ``episodes.csv`` (and the trace for the plots if ``record``)."""
     cfg: dict = {}
-    if controller != "scripted":  # the observation fields and env options it was trained with
+    if isinstance(controller, str) and controller != "scripted":
+        # the observation fields and env options the model was trained with
         from policies.rl import model_config
 
         cfg = model_config(controller)
     env = _make_env(robot, layout, mode, oracle_kw, max_steps, cfg.get("obs_fields"),
                     cfg.get("env_kwargs"))
     base = env.unwrapped
-    if controller == "scripted":
+    if callable(controller):  # a Python controller factory: env -> object with act(obs, info)
+        ctrl = controller(env)
+        if not callable(getattr(ctrl, "act", None)):
+            raise ValueError(f"controller factory {controller!r} returned {ctrl!r}, which has "
+                             f"no act(obs, info) method")
+    elif controller == "scripted":
         ctrl = ScriptedController(robot, env, mode.source in BLIND_MODES, rover_mode)
     else:
         ctrl = ModelController(controller, env)
@@ -219,7 +226,8 @@ def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, co
     sums: dict[str, float] = {}
     ret, steps, sq, n_sq = 0.0, 0, 0.0, 0
     correct, ages = [], []
-    trace: dict = {"x": [], "y": [], "true": [], "believed": [], "p": [], "speed": []}
+    trace: dict = {"x": [], "y": [], "true": [], "believed": [], "p": [], "speed": [], "t": [],
+                   "probs": []}
     term = trunc = False
     while not (term or trunc):
         obs, r, term, trunc, info = env.step(ctrl.act(obs, info))
@@ -241,8 +249,11 @@ def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, co
             trace["x"].append(float(info["position"][0]))
             trace["y"].append(float(info["position"][1]))
             trace["true"].append(info["terrain"])
-            trace["speed"].append(float(info.get("speed", math.nan)))
+            trace["speed"].append(float(info["speed"]) if "speed" in info else
+                                  float(np.linalg.norm(np.asarray(info["velocity"])[:2])))
+            trace["t"].append(steps * base.dt)
             has = b is not None and np.isfinite(info.get("belief_age_s", math.inf))
+            trace["probs"].append(np.array(b, float) if has else None)
             trace["believed"].append(w.belief_classes[int(np.argmax(b))]
                                      if has and not w.multilabel else None)
             trace["p"].append(float(np.max(b)) if has else float("nan"))
@@ -263,6 +274,8 @@ def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode, co
         tm = base.arena.tilemap
         trace["map"] = (tm.x_edges.copy(), tm.y_edges.copy(), tm.materials,
                         tm.tile_material.copy())
+        w = find_belief(env)
+        trace["classes"] = list(w.belief_classes) if w is not None else []
         row["_trace"] = trace
     env.close()
     return row
@@ -273,7 +286,7 @@ def _job(args: tuple) -> dict:
 
 
 # -- plots -------------------------------------------------------------------------------------
-def _plot(robot: str, controller: str, rows: list[dict], traces: dict, out: Path,
+def _plot(robot: str, controller: str | Callable, rows: list[dict], traces: dict, out: Path,
           seed_offset: int) -> None:
     """The figures of :mod:`terrain_env.experiments.plots`; traces are the first seed's."""
     from terrain_env.experiments import plots
@@ -287,23 +300,31 @@ def _plot(robot: str, controller: str, rows: list[dict], traces: dict, out: Path
         for m, t in tr.items():
             if any(b is not None for b in t.get("probs", ())):
                 plots.plot_belief(t, out / f"belief_{name}_{m}.png", f"{title}, belief {m}")
-    plots.plot_returns(rows, out / "returns.png", f"{robot}, controller {Path(controller).name}")
+    name = Path(controller).name if isinstance(controller, str) else \
+        getattr(controller, "__name__", type(controller).__name__)
+    plots.plot_returns(rows, out / "returns.png", f"{robot}, controller {name}")
 
 
 # -- driver ------------------------------------------------------------------------------------
-def compare(robot: str, controller: str, beliefs: str | Sequence[str],
+def compare(robot: str, controller: str | Callable, beliefs: str | Sequence[str],
             layouts: Sequence[str | dict],
             seeds: int, out: str | os.PathLike, seed_offset: int = SEED_OFFSET,
             stripe_length_m: float | None = None, window_s: float | None = None,
             hop_s: float | None = None, smoothing: float = 0.0, rover_mode: str = "argmax",
             workers: int = 1, plots: bool = True, progress: bool = True,
             max_steps: int | None = None) -> list[dict]:
-    """Run the comparison, write the files, return the summary rows."""
+    """Run the comparison, write the files, return the summary rows.
+
+    ``controller``: ``"scripted"`` (the robot's scheduler), a path to an SB3 ``model.zip``, or
+    a Python factory called once per episode with the wrapped env, returning an object with
+    ``act(obs, info) -> action`` (with ``workers > 1`` it must be picklable: a module-level
+    function or class).
+    """
     if robot not in ROBOTS:
         raise ValueError(f"unknown robot {robot!r}; allowed: {list(ROBOTS)}")
-    if controller != "scripted" and not os.path.isfile(controller):
-        raise ValueError(f"controller must be 'scripted' or a path to an SB3 model, got "
-                         f"{controller!r} (no such file)")
+    if not callable(controller) and controller != "scripted" and not os.path.isfile(controller):
+        raise ValueError(f"controller must be 'scripted', a path to an SB3 model or a factory "
+                         f"env -> object with act(obs, info), got {controller!r} (no such file)")
     if seeds < 1:
         raise ValueError(f"seeds must be >= 1, got {seeds!r}")
     modes = parse_beliefs(beliefs, window_s, hop_s, smoothing)
