@@ -4,7 +4,8 @@
   like a notebook), in a temporary working directory; ``<!-- skip-test -->`` on the line
   before a block skips it.
 * Every repository path a page names in backticks, and every relative link, exists; every
-  ``#anchor`` of a link to a page is one of its headings.
+  ``#anchor`` of a link to a page is one of its headings; every backticked dotted name of the
+  packages (``classifiers.io.load``) imports.
 * The guide has no history prose (sessions, DESIGN.md, issue numbers, commit hashes); the
   results pages name a commit only in a ``git checkout`` command that reproduces them.
 * Results pages are dated ``YYYY-MM-DD-topic.md``, say when they were measured, give a
@@ -161,6 +162,41 @@ def test_links_resolve(page: Path) -> None:
         elif anchor and dest.suffix == ".md" and anchor not in anchors(dest):
             bad.append(f"{rel(page)}:{n}: {target} (no heading #{anchor} in {dest.name})")
     assert not bad, "broken links:\n" + "\n".join(bad)
+
+
+PACKAGES = ("terrain_env", "classifiers", "policies")
+
+
+def _dotted_names(path: Path):
+    """Backticked dotted names of the packages' modules and objects (``classifiers.io.load``,
+    ``terrain_env.envs.RoverEnv(...)``), outside code blocks."""
+    for n, line in prose(path):
+        for name in re.findall(r"`([A-Za-z_][\w.]*)(?:\([^`]*\))?`", line):
+            if "." in name and name.split(".")[0] in PACKAGES:
+                yield n, name
+
+
+def _resolves(name: str) -> bool:
+    parts = name.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        try:
+            for attr in parts[i:]:
+                obj = getattr(obj, attr)
+        except AttributeError:
+            return False
+        return True
+    return False
+
+
+@pytest.mark.parametrize("page", ALL_PAGES, ids=[rel(p) for p in ALL_PAGES])
+def test_named_python_objects_exist(page: Path) -> None:
+    missing = [f"{rel(page)}:{n}: `{name}`" for n, name in _dotted_names(page)
+               if not _resolves(name)]
+    assert not missing, "names that do not import:\n" + "\n".join(missing)
 
 
 # -- history prose -------------------------------------------------------------------------------
