@@ -17,7 +17,8 @@ env, so a broken step only pays the failure penalty.
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from dataclasses import fields
+from typing import Any, ClassVar, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
@@ -57,3 +58,21 @@ def check_terms(task: Task, terms: dict[str, float]) -> None:
     if tuple(terms) != tuple(task.terms):
         raise ValueError(f"task {task.name!r} returned terms {list(terms)}, declared "
                          f"{list(task.terms)}")
+
+
+C = TypeVar("C")
+
+
+def config_from_any(cls: type[C], cfg: C | dict | None, what: str) -> C:
+    """A task config from a config, a dict of overrides (unknown keys named) or None."""
+    if cfg is None:
+        return cls()
+    if isinstance(cfg, cls):
+        return cfg
+    if not isinstance(cfg, dict):
+        raise ValueError(f"{what} config must be a {cls.__name__}, a dict or None, got {cfg!r}")
+    allowed = {f.name for f in fields(cls)}
+    unknown = sorted(set(cfg) - allowed)
+    if unknown:
+        raise ValueError(f"unknown {what} config key(s) {unknown}; allowed: {sorted(allowed)}")
+    return cls(**cfg)

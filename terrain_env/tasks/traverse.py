@@ -20,12 +20,13 @@ The lane is ``y = A sin(2 pi x / wavelength)``; the rover's lane assist
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 from numba import njit
 
+from terrain_env.tasks.base import config_from_any
 from terrain_env.utils.quaternion import yaw_of
 
 
@@ -58,16 +59,7 @@ class TraverseConfig:
     @classmethod
     def from_any(cls, cfg: TraverseConfig | dict | None) -> TraverseConfig:
         """Accept a config, a dict of overrides (unknown keys named), or None."""
-        if cfg is None:
-            return cls()
-        if isinstance(cfg, cls):
-            return cfg
-        allowed = {f.name for f in fields(cls)}
-        unknown = sorted(set(cfg) - allowed)
-        if unknown:
-            raise ValueError(
-                f"unknown traverse config key(s) {unknown}; allowed: {sorted(allowed)}")
-        return cls(**cfg)
+        return config_from_any(cls, cfg, "traverse")
 
 
 def lane_errors(cfg: TraverseConfig, x: float, y: float, yaw: float) -> tuple[float, float]:

@@ -24,6 +24,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from terrain_env.tasks.base import config_from_any
+
 
 @dataclass(frozen=True)
 class VelocityConfig:
@@ -68,16 +70,7 @@ class VelocityConfig:
     @classmethod
     def from_any(cls, cfg: VelocityConfig | dict | None) -> VelocityConfig:
         """Accept a config, a dict of overrides (unknown keys named), or None."""
-        if cfg is None:
-            return cls()
-        if isinstance(cfg, cls):
-            return cfg
-        allowed = {f.name for f in fields(cls)}
-        unknown = sorted(set(cfg) - allowed)
-        if unknown:
-            raise ValueError(
-                f"unknown velocity config key(s) {unknown}; allowed: {sorted(allowed)}")
-        return cls(**cfg)
+        return config_from_any(cls, cfg, "velocity")
 
 
 TERMS = ("tracking", "yaw", "slip", "energy", "stability", "fall")
