@@ -1,4 +1,6 @@
-"""Single-thread timings of the classifiers' hot paths (numbers quoted in docs/classifiers.md).
+"""Single-thread timings of the classifiers' hot paths.
+
+Numbers: docs/results/2026-12-13-classifier-latency.md.
 
     .venv/bin/python bench/classifier_latency.py
 

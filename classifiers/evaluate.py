@@ -3,7 +3,7 @@
 ``evaluate_borealtc`` runs named methods on the real BorealTC data under the run-held-out or the
 dataset paper's block protocol; ``train_on_dataset`` trains on a simulator HDF5 dataset with a
 split by run (``terrain-env train`` calls it). ``python -m classifiers.evaluate --borealtc PATH``
-prints the table in docs/classifiers.md.
+prints the table in docs/results/2026-12-13-classifiers-borealtc.md.
 """
 
 from __future__ import annotations

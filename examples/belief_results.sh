@@ -1,5 +1,5 @@
 #!/bin/bash
-# The belief comparisons of docs/belief.md ("Current numbers"), end to end, into OUT (default
+# The belief comparisons of docs/results/2026-12-13-belief-*.md, end to end, into OUT (default
 # runs/belief_results). About 20 min on 2 cores. Run from the repository root with the venv on.
 # The quadruped uses policies/scripted/gait_table.json (examples/quadruped_gait_search.py).
 set -euo pipefail

@@ -4,7 +4,7 @@
 
 Run-held-out first (honest: no run in train and test), then the dataset paper's 5 s-block 5-fold
 protocol (neighbouring blocks of one run fall in train and test). Writes a JSON and a Markdown
-table; the numbers are quoted in docs/classifiers.md.
+table; the numbers are in docs/results/2026-12-13-classifiers-borealtc.md.
 """
 
 from __future__ import annotations

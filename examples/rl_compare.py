@@ -8,7 +8,7 @@ classifier's belief, the deployment case). Prints a Markdown table and writes it
 
     python examples/rl_compare.py --steps 200000 \
         --classifier runs/belief/rover_sarcevic_w1.0.safetensors
-    # the agent sets the speed only, deciding at 16.7 Hz (docs/belief.md's RL tables)
+    # the agent sets the speed only, deciding at 16.7 Hz (docs/results/2026-12-13-rl-rover.md)
     python examples/rl_compare.py --steps 100000 --action-mode speed --frame-skip 24
 """
 

@@ -1,5 +1,5 @@
 #!/bin/bash
-# The RL tables of docs/belief.md (fourth session), into OUT (default runs/rl_results): PPO and
+# The RL tables of docs/results/2026-12-13-rl-rover.md, into OUT (default runs/rl_results): PPO and
 # SAC agents that set the rover's speed (action_mode=speed, the lane assist steers), blind vs
 # oracle belief, the same budget per pair, 20 held-out episodes each, then every
 # oracle-trained agent deployed with the sarcevic2023 classifier's belief. About 2.5 hours on 2

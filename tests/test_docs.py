@@ -261,3 +261,11 @@ def test_cli_reference_is_up_to_date() -> None:
     expected = gen_cli.render()
     current = (DOCS / "cli.md").read_text() if (DOCS / "cli.md").is_file() else ""
     assert current == expected, "docs/cli.md is out of date: run python docs/gen_cli.py"
+
+
+def test_environment_reference_is_up_to_date() -> None:
+    spec = importlib.util.spec_from_file_location("gen_envs", DOCS / "gen_envs.py")
+    gen_envs = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen_envs)
+    assert (DOCS / "environments.md").read_text() == gen_envs.render(), \
+        "docs/environments.md is out of date: run python docs/gen_envs.py"

@@ -128,3 +128,21 @@ def test_docstrings_are_generated_from_the_declarations(cls) -> None:
         assert f"`{name}`" in doc
     for term in env.task.terms:
         assert f"`{term}`" in doc
+
+
+def test_ids_work_from_other_tools() -> None:
+    """``module:id`` (what RLlib and config files pass) imports the package itself, and
+    gymnasium's own vector constructor builds the envs."""
+    import subprocess
+    import sys
+
+    code = ("import gymnasium as gym; e = gym.make('terrain_env:terrain_env/Rover-v0', "
+            "layout='flat'); print(e.reset(seed=0)[0].shape)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "(20,)"
+    venv = gym.make_vec("terrain_env/Quadruped-v0", num_envs=2, vectorization_mode="sync",
+                        layout=SHORT)
+    obs, _ = venv.reset(seed=0)
+    assert obs.shape == (2, quad.observation_layout("gait").size)
+    venv.close()

@@ -1,6 +1,7 @@
 """The terrain matters at one fixed trot: slip on ice/snow, sinkage on sand/soft, shaking on bricks.
 
-``python tests/test_quadruped_terrain.py`` prints the table in docs/quadruped.md.
+``python tests/test_quadruped_terrain.py`` prints the table in
+docs/results/2026-12-13-quadruped-gait-table.md.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ with training-set bounds, feed a time branch (18 inception-like 1-D CNN tunnels,
 each) and a heatmap branch (the 18 x 25 image into a ResNet-18); the window's mean 6-D velocity
 command feeds a small MLP. A shared FC layer and one sigmoid head per label follow; training is
 binary cross-entropy, by default one forward/backward/Adam step per label per batch. See
-docs/fusion.md for the mapping to the paper and the deviations.
+docs/classifiers.md for the mapping to the paper and the deviations.
 """
 
 from __future__ import annotations

@@ -23,6 +23,8 @@ def env_docstring(*, summary: str, action_modes: dict[str, tuple[int, str]], act
     actions += [f"| `{m}` | ({n},) | {doc} |" for m, (n, doc) in action_modes.items()]
     rewards = ["| term | meaning |", "| --- | --- |"]
     rewards += [f"| `{k}` | {doc} |" for k, doc in terms.items()]
+    if any("|" in doc for doc in terms.values()) or any("|" in d for _, d in action_modes.values()):
+        raise ValueError("table cells must not contain '|' (it splits the Markdown table)")
     ends = ", ".join(f'`"{e}"`' for e in episode_end)
     return "\n\n".join([
         _para(summary),
@@ -33,7 +35,8 @@ def env_docstring(*, summary: str, action_modes: dict[str, tuple[int, str]], act
         "## Episode End",
         _para(f"Terminated when ``info['termination']`` is one of {ends}, or "
               '`"physics_error"` when the simulation blew up (the observation is then zeros and '
-              "only the failure term is paid). Truncated by the registered time limit."),
+              "only the failure term is paid). Truncated after the task's `time_limit_s` "
+              "seconds of simulated time, at any `frame_skip`."),
         "## Info", _para(info),
         "## Arguments", _para(arguments),
         "## Version History", _para(versions),

@@ -188,7 +188,8 @@ class QuadrupedEnv(TerrainEnv):
         if self.action_mode == "gait":
             gc = command_from_action(a, self._scale)
             d.ctrl[self._acts] = self._gait.step_target(gc, self._v_quat, dt)
-            # the stream's command is what the locomotion controller executes (paper 002)
+            # the stream's command is what the locomotion controller executes (as in the
+            # quadruped paper)
             self._extra[:, ncmd:] = (gc.vx, gc.vy, 0.0, 0.0, 0.0, gc.yaw_rate)
         else:
             joint_targets(self._stance, a, JOINT_ACTION_SCALE, self._q_lo, self._q_hi,
@@ -266,8 +267,8 @@ class QuadrupedEnv(TerrainEnv):
 
 
 QuadrupedEnv.__doc__ = env_docstring(
-    summary="""A 12-DoF quadruped (0.54 x 0.315 m, 9.9 kg, the size of paper 002's JueYing Lite2)
-tracks a commanded trunk velocity across a terrain layout without falling. Which gait
+    summary="""A 12-DoF quadruped (0.54 x 0.315 m, 9.9 kg, the size of the quadruped paper's
+JueYing Lite2) tracks a commanded trunk velocity across a terrain layout without falling. Which gait
 (speed, step frequency and height) is best depends on the ground, so a terrain belief can
 pay. A user MJCF with the same leg structure works through ``xml_file`` + ``robot_spec``.""",
     action_modes=quad.ACTION_MODES,

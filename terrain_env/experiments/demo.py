@@ -139,7 +139,7 @@ def run_demo(out_dir: str | Path = "runs/demo", layout: str = "sarcevic2023",
         print(f"\ncollecting a rover dataset on '{layout}' -> {data}")
         collect("rover", layout, [0.6, 1.0, 1.4], 2, 40.0, data, seed=seed)
         # 0.5 s windows: in the loop a shorter decision delay closes more of the blind-to-oracle
-        # gap than the paper's 1.28 s (docs/belief.md)
+        # gap than the paper's 1.28 s (docs/results/2026-12-13-belief-rover.md)
         print("training sarcevic2023 (acc + gyro + mag, 0.5 s windows at 400 Hz)")
         rep = train("sarcevic2023", data, model, window_s=0.5, hop_s=0.1,
                     params={"hidden_sizes": (10, 20), "restarts": 2}, seed=seed)

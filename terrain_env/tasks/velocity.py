@@ -76,10 +76,10 @@ class VelocityConfig:
 TERMS = ("tracking", "yaw", "slip", "energy", "stability", "fall")
 #: reward term -> meaning (the env docstring's reward table)
 TERM_DOCS = {
-    "tracking": "w_track x exp(-|v_xy - c_xy|^2 / sigma_v^2) x dt, heading-frame velocity",
+    "tracking": "w_track x exp(-e_v^2 / sigma_v^2) x dt, e_v: heading-frame velocity error",
     "yaw": "w_yaw x exp(-(w_z - c_wz)^2 / sigma_w^2) x dt",
     "slip": "-w_slip x slip distance of the feet in contact, m",
-    "energy": "-w_energy x sum |tau qdot| dt, J",
+    "energy": "-w_energy x motor work (sum of abs(tau qdot) dt), J",
     "stability": "-w_stab x (w_x^2 + w_y^2) x dt, trunk roll and pitch rates",
     "fall": "-fall_penalty when the trunk drops or tilts out of range or leaves the arena",
 }

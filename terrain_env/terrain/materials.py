@@ -1,7 +1,7 @@
 """Terrain materials: contact physics, surface geometry and labels, one frozen record each.
 
-Every number here is a documented modelling choice (see docs/terrain.md for the measured
-signatures they produce). Contact parameters follow MuJoCo's conventions:
+Every number here is a documented modelling choice (the signatures they produce are measured
+in docs/results/2026-12-13-terrain-signatures.md). Contact parameters follow MuJoCo's conventions:
 
 * ``friction`` = (slide, spin, roll). Tiles use condim 4, so MuJoCo applies slide and spin;
   roll (m) is applied by the robot as a rolling-resistance torque = roll x wheel load.

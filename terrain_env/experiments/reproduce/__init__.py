@@ -3,7 +3,7 @@
 Each module (``bai2019``, ``sarcevic2023``, ``fusion2025``) has ``CONFIGS`` (full / quick /
 tiny) and ``run(out, seed, mode) -> Report``; :func:`reproduce` runs one, prints its tables and
 writes ``report.md`` plus CSVs under ``out`` (default ``runs/reproduce/NAME``). See
-docs/reproductions.md.
+docs/results/ (the reproduce-* pages).
 """
 
 from __future__ import annotations

@@ -204,7 +204,7 @@ def run(out: Path, seed: int = 0, mode: str = "full", log=print) -> Report:
     rep.notes += [
         "The paper's text reports only the fusion model's 95.02 %; its comparison, ablation, "
         "sensor-removal and motion tables are figures/tables without numbers in the text.",
-        "Fusion settings: heatmap_backbone='small', lr 1e-3 (docs/fusion.md: the paper's "
+        "Fusion settings: heatmap_backbone='small', lr 1e-3 (the paper's "
         "ResNet-18 at lr 1e-5 does not converge in CPU time), label_update "
         f"{cfg['label_update']!r}, {cfg['epochs']} epochs.",
         "MLP baseline: trained on the five condition classes; its class stands for the "
