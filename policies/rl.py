@@ -21,9 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from terrain_env.registration import ROBOT_IDS
 from terrain_env.utils.files import atomic_path, write_atomic
 
-ENV_IDS = {"rover": "terrain_env/Rover-v0", "quadruped": "terrain_env/Quadruped-v0"}
+ENV_IDS = ROBOT_IDS
 
 
 def _env_id(robot: str) -> str:

@@ -24,6 +24,8 @@ from gymnasium.envs.registration import register
 ROVER_ID = "terrain_env/Rover-v0"
 QUADRUPED_ID = "terrain_env/Quadruped-v0"
 ENV_IDS = (ROVER_ID, QUADRUPED_ID)
+#: robot name (what the CLI and experiments take) -> env id
+ROBOT_IDS = {"rover": ROVER_ID, "quadruped": QUADRUPED_ID}
 PHYSICS_HZ = 400  # the robots' MJCF timestep (1 / 0.0025 s)
 
 

@@ -29,13 +29,14 @@ import numpy as np
 from tqdm import tqdm
 
 from terrain_env.experiments.summary import BLIND_MODES, ci95, csv_text, markdown, summarise
+from terrain_env.registration import ROBOT_IDS
 from terrain_env.terrain.labels import LABEL_NAMES
 from terrain_env.terrain.layout import PRESETS, TerrainLayout
 from terrain_env.utils.files import write_atomic
 from terrain_env.wrappers.belief import SOURCES, find_belief
 
 ROBOTS = ("rover", "quadruped")
-ENV_IDS = {"rover": "terrain_env/Rover-v0", "quadruped": "terrain_env/Quadruped-v0"}
+ENV_IDS = ROBOT_IDS
 SEED_OFFSET = 10_000  # first episode seed: above every collection and tuning seed
 __all__ = ["BLIND_MODES", "SEED_OFFSET", "BeliefMode", "ci95", "compare", "held_out_layout",
            "markdown", "parse_beliefs", "run_episode", "summarise"]
