@@ -94,7 +94,7 @@ def _material_legend(fig, names: Sequence[str | None], title: str,
                      title="material", title_fontsize=8)
     fig.suptitle(title, fontsize=10)
     height = leg.get_window_extent(fig.canvas.get_renderer()).height / fig.bbox.height
-    fig.tight_layout(rect=(0, height + 0.01, 1, 1))
+    fig.tight_layout(rect=(0, height + 0.04, 1, 1))
 
 
 def _smooth(v: np.ndarray, n: int) -> np.ndarray:
