@@ -11,7 +11,7 @@ Per control step (terms land in ``info`` as ``reward_<term>``, sum = reward)::
 
 Why these weights: with equal weights one speed (~2 m/s) is near-best on every material but
 ice; these make the best speed differ by terrain (concrete 2.0, sand 0.8, gravel 0.4 m/s), so
-knowing the ground can pay (the grid search is in the docs' task page).
+knowing the ground can pay (docs/results/2026-12-13-rover-speed-table.md has the grid search).
 
 The lane is ``y = A sin(2 pi x / wavelength)``; the rover's lane assist
 (:mod:`terrain_env.robots.rover.drive`) steers onto it.
@@ -26,7 +26,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numba import njit
 
-from terrain_env.tasks.base import config_from_any
+from terrain_env.tasks.base import check_config, config_from_any
 from terrain_env.utils.quaternion import yaw_of
 
 
@@ -49,12 +49,8 @@ class TraverseConfig:
     time_limit_s: float = 120.0  # truncation: even the slowest scheduled speed finishes a preset
 
     def __post_init__(self) -> None:
-        for k, v in self.__dict__.items():
-            if not np.isfinite(v) or v < 0:
-                raise ValueError(f"traverse config {k} must be finite and >= 0, got {v!r}")
-        if self.time_limit_s <= 0:
-            raise ValueError(f"traverse config time_limit_s must be > 0, got "
-                             f"{self.time_limit_s!r}")
+        # the lane's wavelength divides, the time limit sets the episode
+        check_config(self, "traverse", positive=("lane_wavelength_m", "time_limit_s"))
 
     @classmethod
     def from_any(cls, cfg: TraverseConfig | dict | None) -> TraverseConfig:

@@ -12,19 +12,19 @@ Per control step of ``dt`` seconds (terms land in ``info`` as ``reward_<term>``,
 Why this shape: tracking rewards speed up to the command, so crawling loses; a fall costs the
 penalty plus every tracking reward left in the episode, so a gait that falls on ice or trips
 on bricks loses to a slower or higher-stepping one; slip and energy make the careful setting
-cost something on easy ground. Together they make the best gait depend on the terrain (the
-docs' quadruped page has the grid search that shows it).
+cost something on easy ground. Together they make the best gait depend on the terrain
+(docs/results/2026-12-13-quadruped-gait-table.md has the grid search that shows it).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
-from terrain_env.tasks.base import config_from_any
+from terrain_env.tasks.base import check_config, config_from_any
 
 
 @dataclass(frozen=True)
@@ -51,21 +51,10 @@ class VelocityConfig:
     time_limit_s: float = 30.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            vals = np.atleast_1d(np.asarray(v, dtype=float))
-            if not np.all(np.isfinite(vals)):
-                raise ValueError(f"velocity config {f.name} must be finite, got {v!r}")
-            if f.name.endswith("_range"):
-                if vals.shape != (2,) or vals[0] > vals[1]:
-                    raise ValueError(f"velocity config {f.name} must be (lo, hi), got {v!r}")
-            elif np.any(vals < 0):
-                raise ValueError(f"velocity config {f.name} must be >= 0, got {v!r}")
-        if self.time_limit_s <= 0:
-            raise ValueError(f"velocity config time_limit_s must be > 0, got "
-                             f"{self.time_limit_s!r}")
-        if self.resample_s <= 0:
-            raise ValueError(f"velocity config resample_s must be > 0, got {self.resample_s!r}")
+        # the sigmas divide, the resample period and time limit set the schedule
+        check_config(self, "velocity", positive=("tracking_sigma", "yaw_sigma", "resample_s",
+                                                 "time_limit_s"),
+                     ranges=("vx_range", "vy_range", "yaw_rate_range"))
 
     @classmethod
     def from_any(cls, cfg: VelocityConfig | dict | None) -> VelocityConfig:
