@@ -16,10 +16,14 @@
 The base builds the MuJoCo model from the robot's MJCF plus the arena of the realised layout,
 steps the physics ``frame_skip`` times per control step capturing ``sensordata`` after every
 substep, and counts MuJoCo's own resets (bad qpos/qvel/qacc) as physics errors.
+
+Every constructor argument is checked at construction, with errors that name it; ``step``
+costs one flag test for the episode rules (see ``TerrainEnv``).
 """
 
 from __future__ import annotations
 
+import copy
 import os
 import sys
 import zlib
@@ -28,6 +32,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from terrain_env.envs.kernels import clip_finite, state_ok
 from terrain_env.robots.observation import ObservationLayout
@@ -36,8 +41,18 @@ from terrain_env.sensors.stream import SensorStream, sensor_columns
 from terrain_env.tasks.base import Task
 from terrain_env.terrain.arena import Arena
 from terrain_env.terrain.layout import TerrainLayout, TileMap
+from terrain_env.utils.checks import check_bool, check_choice, check_int
 
 RENDER_MODES = ("rgb_array", "human")
+#: physics substeps per control step, at most: 1000 is 2.5 s of simulated time at the robots'
+#: 400 Hz and tens of ms of compute per step (1e6 took 24 s a step). Raise it by setting
+#: ``terrain_env.envs.base.MAX_FRAME_SKIP``.
+MAX_FRAME_SKIP = 1000
+#: render ``width`` and ``height`` in pixels, at most (the model's offscreen buffer is raised
+#: to fit them). Raise it by setting ``terrain_env.envs.base.MAX_RENDER_SIZE``.
+MAX_RENDER_SIZE = 4096
+# episode states: step() runs on _RUNNING and checks nothing else (one truth test per step)
+_RUNNING, _NEEDS_RESET, _ENDED, _WARNED = 0, 1, 2, 3
 _BADQPOS, _BADQVEL, _BADQACC = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                                 mujoco.mjtWarning.mjWARN_BADQACC)
 
@@ -49,14 +64,24 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def check_choice(what: str, value, allowed) -> None:
-    """ValueError naming the bad value and the allowed ones (env constructor arguments)."""
-    if value not in allowed:
-        raise ValueError(f"unknown {what} {value!r}; allowed: {list(allowed)}")
+__all__ = ["MAX_FRAME_SKIP", "MAX_RENDER_SIZE", "TerrainEnv", "check_choice", "has_display"]
 
 
 class TerrainEnv(gym.Env):
-    """Robot + arena + task. See the robot envs for actions, observations and rewards."""
+    """Robot + arena + task. See the robot envs for actions, observations and rewards.
+
+    Episodes: ``step`` before the first ``reset`` raises ``gymnasium.error.ResetNeeded``.
+    Stepping on after ``terminated`` without a reset is undefined in Gymnasium; here it warns
+    once per episode and keeps simulating (the ending condition usually holds on, so the
+    failure penalty is paid again). After ``truncated`` the state is valid and stepping goes
+    on without a warning. Actions must be real numbers (complex, string, bool or object
+    arrays are refused).
+
+    Pickling and ``copy.deepcopy`` rebuild the env from its constructor arguments, as
+    Gymnasium's ``EzPickle`` does (MuJoCo's structures do not pickle): the copy has no episode
+    and needs ``reset``; after ``reset(seed=s)`` it behaves bit for bit like the original after
+    the same reset. An env copied mid-episode restarts at that reset.
+    """
 
     #: ``render_fps`` is set per instance to 1 / dt (the control rate)
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 50}
@@ -84,21 +109,24 @@ class TerrainEnv(gym.Env):
         width: int = 480,
         height: int = 360,
     ):
-        if not isinstance(frame_skip, int | np.integer) or frame_skip < 1:
-            raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
+        self._episode = _NEEDS_RESET
+        self.frame_skip = check_int("frame_skip", frame_skip, 1, MAX_FRAME_SKIP,
+                                    "terrain_env.envs.base.MAX_FRAME_SKIP")
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode {render_mode!r} not in {RENDER_MODES} or None")
         if render_mode == "human" and not has_display():
             # MuJoCo's viewer would exit the whole process at the first frame
             raise ValueError("render_mode='human' needs a display (DISPLAY and WAYLAND_DISPLAY "
                              "are unset); use render_mode='rgb_array' to render headless")
+        self.width, self.height = (check_int(k, v, 1, MAX_RENDER_SIZE,
+                                             "terrain_env.envs.base.MAX_RENDER_SIZE")
+                                   for k, v in (("width", width), ("height", height)))
+        self.sensor_noise = check_bool("sensor_noise", sensor_noise)
+        self.texture_seed = None if texture_seed is None else check_int(
+            "texture_seed", texture_seed, 0)
         self.layout = TerrainLayout.from_spec(layout)
-        self.frame_skip = int(frame_skip)
-        self.sensor_noise = bool(sensor_noise)
-        self.noise_overrides = noise_overrides
-        self.texture_seed = texture_seed
+        self.noise_overrides = noise_overrides  # checked against the channels by the stream
         self.render_mode = render_mode
-        self.width, self.height = width, height
         self._renderer = None
         self._arena_key: tuple | None = None
         # A first build defines the spaces; reset() rebuilds when the realised layout changes.
@@ -115,6 +143,22 @@ class TerrainEnv(gym.Env):
         self._elapsed = 0
         self._zero_obs = np.zeros(self.observation_space.shape, np.float32)
 
+    # -- pickling: rebuilt from the constructor arguments (see the class docstring) ----------
+    def __new__(cls, *args, **kwargs):
+        self = super().__new__(cls)
+        # copied, so later changes to a caller's dict cannot change what a copy rebuilds
+        self._init_args = copy.deepcopy((args, kwargs))
+        return self
+
+    def __getstate__(self) -> dict:
+        return {"init_args": self._init_args, "spec": self.spec}
+
+    def __setstate__(self, state: dict) -> None:
+        args, kwargs = state["init_args"]
+        self.__dict__.update(type(self)(*args, **kwargs).__dict__)
+        if state.get("spec") is not None:  # set by gym.make
+            self.spec = state["spec"]
+
     # -- model building ----------------------------------------------------------------------
     def _customise_spec(self, spec: mujoco.MjSpec) -> None:
         """Hook: change the robot spec before the arena is added (e.g. user options)."""
@@ -125,6 +169,9 @@ class TerrainEnv(gym.Env):
     def _build(self, tilemap: TileMap, rng: np.random.Generator) -> None:
         spec = mujoco.MjSpec.from_file(self.robot_xml)
         self._customise_spec(spec)
+        vis = spec.visual.global_  # the offscreen buffer bounds the rgb_array size
+        vis.offwidth, vis.offheight = max(vis.offwidth, self.width), max(vis.offheight,
+                                                                         self.height)
         self.arena = Arena(tilemap, rng)
         self.arena.add_to(spec)
         self.model = spec.compile()
@@ -181,9 +228,12 @@ class TerrainEnv(gym.Env):
         self.task.initialize_episode(self, self.np_random)
         self._elapsed = 0
         sensors = self._start_episode()
+        self._episode = _RUNNING
         return self._observation(sensors), self._info(sensors, None)
 
     def step(self, action):
+        if self._episode:  # not running: before the first reset, or after a termination
+            self._episode_guard()
         a = self._check_action(action)
         task = self.task
         task.before_step(self, a)
@@ -205,7 +255,22 @@ class TerrainEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         self._elapsed += 1
-        return obs, reward, termination is not None, self._elapsed >= self.max_episode_steps, info
+        terminated = termination is not None
+        if terminated and not self._episode:
+            self._episode = _ENDED
+        return obs, reward, terminated, self._elapsed >= self.max_episode_steps, info
+
+    def _episode_guard(self) -> None:
+        """The episode rules of the class docstring: raise before a reset, warn once after a
+        termination."""
+        if self._episode == _NEEDS_RESET:
+            raise ResetNeeded(f"{type(self).__name__}.step() called before reset(): call "
+                              "reset() first (a copied or unpickled env needs one too)")
+        if self._episode == _ENDED:
+            gym.logger.warn(f"{type(self).__name__}.step() called after the episode "
+                            "terminated; call reset(). Until then the steps are undefined: "
+                            "the simulation goes on and the failure penalty may be paid again")
+            self._episode = _WARNED
 
     # -- robot hooks -------------------------------------------------------------------------
     def _place_robot(self) -> None:
@@ -230,7 +295,11 @@ class TerrainEnv(gym.Env):
 
     # -- stepping ----------------------------------------------------------------------------
     def _check_action(self, action) -> np.ndarray:
-        a = np.array(action, dtype=np.float64)  # a copy: clipped in place below
+        src = action if isinstance(action, np.ndarray) else np.asarray(action)
+        if src.dtype.kind not in "fiu":  # complex, str, bool, object: no silent casts
+            raise ValueError(f"action must be an array of real numbers, got dtype {src.dtype} "
+                             f"({action!r})")
+        a = src.astype(np.float64)  # a copy: clipped in place below
         if not hasattr(self, "_act_low"):
             self._act_low = self.action_space.low.astype(np.float64)
             self._act_high = self.action_space.high.astype(np.float64)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +36,7 @@ from terrain_env.sensors.stream import sensor_columns
 from terrain_env.tasks.velocity import TERM_DOCS, TERMINATIONS, VelocityConfig, VelocityTask
 from terrain_env.terrain.kernels import material_ids
 from terrain_env.terrain.layout import TerrainLayout
+from terrain_env.utils.checks import check_real
 from terrain_env.utils.quaternion import yaw_of
 
 TASKS = {VelocityTask.name: VelocityTask}
@@ -69,10 +71,14 @@ class QuadrupedEnv(TerrainEnv):
         self.task = TASKS[task](task_config)
         self.task_config = self.task.config
         self.robot_spec = QuadrupedSpec.from_dict(robot_spec)
+        if xml_file is not None and not isinstance(xml_file, str | os.PathLike):
+            raise ValueError(f"xml_file must be a path or None, got {xml_file!r}")
         self.robot_xml = str(xml_file) if xml_file is not None else str(QUADRUPED_XML)
         # validate the user model before anything else, with errors naming the missing part
         self._template = QuadrupedModel.load(self.robot_xml, self.robot_spec)
-        self.kp, self.kv = kp, kv
+        # None keeps the model's gains; NaN or negative gains would go into the actuators
+        self.kp = None if kp is None else check_real("kp", kp, 0.0, strict=True)
+        self.kv = None if kv is None else check_real("kv", kv, 0.0)
         super().__init__(layout, frame_skip, sensor_noise, noise_overrides, texture_seed,
                          render_mode, width, height)
         n_act = quad.ACTION_MODES[action_mode][0]

@@ -29,6 +29,7 @@ from terrain_env.tasks.traverse import (
 )
 from terrain_env.terrain.kernels import material_ids
 from terrain_env.terrain.layout import TerrainLayout
+from terrain_env.utils.checks import check_bool
 
 TASKS = {TraverseTask.name: TraverseTask}
 
@@ -59,6 +60,7 @@ class RoverEnv(TerrainEnv):
         self.robot = rover.get_rover(robot)
         self.robot_xml = self.robot.asset
         self.action_mode = action_mode
+        check_bool("lane_assist", lane_assist)
         if action_mode == "speed" and not lane_assist:
             raise ValueError("action_mode='speed' steers with the lane assist; lane_assist=False "
                              "is allowed with action_mode 'velocity' or 'wheels'")

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from terrain_env.sensors.kernels import apply_noise
+from terrain_env.utils.checks import check_int, check_real
 
 
 @dataclass(frozen=True)
@@ -26,6 +27,12 @@ class ChannelNoise:
     lsb: float = 0.0  # quantisation step (0 = none)
     limit: float = np.inf  # saturation at +-limit
     hold: int = 1  # sample-and-hold factor: a new reading every `hold` physics samples
+
+    def __post_init__(self) -> None:
+        for k in ("white_std", "bias_std", "bias_walk", "lsb"):
+            check_real(f"ChannelNoise {k}", getattr(self, k), 0.0)
+        check_real("ChannelNoise limit", self.limit, 0.0, strict=True, inf_ok=True)
+        check_int("ChannelNoise hold", self.hold)
 
 
 G = 9.80665
@@ -50,6 +57,34 @@ NOISE_PRESETS: dict[str, ChannelNoise] = {
 }
 
 
+def check_overrides(overrides, channels: Sequence[str]) -> dict[str, ChannelNoise]:
+    """``noise_overrides`` as {channel: ChannelNoise}: keys must be stream channels (a typo
+    would be ignored silently), values a ``ChannelNoise`` or a dict of its fields."""
+    if overrides is None:
+        return {}
+    if not isinstance(overrides, dict):
+        raise ValueError(f"noise_overrides must be a dict {{channel: ChannelNoise}} or None, "
+                         f"got {overrides!r}")
+    unknown = [k for k in overrides if k not in channels]
+    if unknown:
+        raise ValueError(f"noise_overrides names unknown channel(s) {unknown}; allowed: "
+                         f"{list(channels)}")
+    out = {}
+    for k, v in overrides.items():
+        if isinstance(v, dict):
+            allowed = list(ChannelNoise.__dataclass_fields__)
+            bad = [f for f in v if f not in allowed]
+            if bad:
+                raise ValueError(f"noise_overrides[{k!r}] has unknown field(s) {bad}; allowed: "
+                                 f"{allowed}")
+            v = ChannelNoise(**v)
+        if not isinstance(v, ChannelNoise):
+            raise ValueError(f"noise_overrides[{k!r}] must be a ChannelNoise or a dict of its "
+                             f"fields, got {v!r}")
+        out[k] = v
+    return out
+
+
 def noise_for(channel: str) -> ChannelNoise:
     """The preset whose name prefixes ``channel`` (longest match), or no noise."""
     best = ""
@@ -64,7 +99,8 @@ class SensorNoise:
 
     def __init__(self, channels: Sequence[str], dt: float,
                  overrides: dict[str, ChannelNoise] | None = None):
-        specs = [(overrides or {}).get(c) or noise_for(c) for c in channels]
+        overrides = check_overrides(overrides, channels)
+        specs = [overrides.get(c) or noise_for(c) for c in channels]
         self.dt = dt
         f = np.float64
         self.white = np.array([s.white_std for s in specs], f)

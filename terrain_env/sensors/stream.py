@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from terrain_env.sensors.kernels import select_channels
-from terrain_env.sensors.noise import ChannelNoise, SensorNoise
+from terrain_env.sensors.noise import ChannelNoise, SensorNoise, check_overrides
 
 _SUFFIXES = {3: ("x", "y", "z"), 4: ("w", "x", "y", "z")}
 
@@ -58,6 +58,8 @@ class SensorStream:
         names, self.index = channel_names(model, sensors)
         self.channels: tuple[str, ...] = tuple(names) + tuple(extra_channels)
         self.n_extra = len(extra_channels)
+        # checked with noise off too: a bad override must not pass silently
+        noise_overrides = check_overrides(noise_overrides, self.channels)
         self.noise = SensorNoise(self.channels, model.opt.timestep, noise_overrides) if noise \
             else None
         self._block = np.empty((0, len(self.channels)))

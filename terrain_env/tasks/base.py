@@ -22,6 +22,8 @@ from typing import Any, ClassVar, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
+from terrain_env.utils.checks import check_real
+
 
 @runtime_checkable
 class Task(Protocol):
@@ -63,6 +65,22 @@ def check_terms(task: Task, terms: dict[str, float]) -> None:
 C = TypeVar("C")
 
 
+def check_config(cfg: Any, what: str, positive: tuple[str, ...] = (),
+                 ranges: tuple[str, ...] = ()) -> None:
+    """Every field of a task config a finite number >= 0 (> 0 if in ``positive``), or for
+    ``ranges`` a (lo, hi) pair of finite numbers; errors name the field and the value."""
+    for f in fields(cfg):
+        v, name = getattr(cfg, f.name), f"{what} config {f.name}"
+        if f.name in ranges:
+            if not isinstance(v, tuple | list | np.ndarray) or len(v) != 2:
+                raise ValueError(f"{name} must be a (lo, hi) pair of numbers, got {v!r}")
+            lo, hi = (check_real(f"{name}[{i}]", x) for i, x in enumerate(v))
+            if lo > hi:
+                raise ValueError(f"{name} must be (lo, hi) with lo <= hi, got {v!r}")
+        else:
+            check_real(name, v, 0.0, strict=f.name in positive)
+
+
 def config_from_any(cls: type[C], cfg: C | dict | None, what: str) -> C:
     """A task config from a config, a dict of overrides (unknown keys named) or None."""
     if cfg is None:
@@ -72,7 +90,7 @@ def config_from_any(cls: type[C], cfg: C | dict | None, what: str) -> C:
     if not isinstance(cfg, dict):
         raise ValueError(f"{what} config must be a {cls.__name__}, a dict or None, got {cfg!r}")
     allowed = {f.name for f in fields(cls)}
-    unknown = sorted(set(cfg) - allowed)
+    unknown = sorted(set(cfg) - allowed, key=str)
     if unknown:
         raise ValueError(f"unknown {what} config key(s) {unknown}; allowed: {sorted(allowed)}")
     return cls(**cfg)

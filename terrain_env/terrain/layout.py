@@ -14,8 +14,28 @@ from dataclasses import dataclass
 import numpy as np
 
 from terrain_env.terrain.materials import MATERIAL_NAMES, get_material
+from terrain_env.utils import checks
 
 KINDS = ("stripes", "grid", "patches")
+
+# Course size bounds, checked when a layout is built. The robots start at x = 0 and finish
+# 0.3 m before the far end, so a shorter course would be "finished" within a few steps.
+#: metres from the start (x = 0) to the arena's far end, at least
+MIN_COURSE_M = 1.0
+#: arena width (y), at least: the rover is 0.5 m wide and its lane weaves +-0.15 m
+MIN_WIDTH_M = 1.0
+# Size guards: the arena is rebuilt at every reset when ``texture_seed`` is None, and its cost
+# grows with the tiles and heightfield cells (a 10 km stripe: 62 s and 7.4 GB per reset; a
+# 1000 x 1000 grid never finishes). The presets stay far below: at most 49 m, 48 tiles and
+# 0.19 M cells. Raise a limit by setting the constant, e.g.
+# ``terrain_env.terrain.layout.MAX_HFIELD_CELLS = 10_000_000`` (in every process that builds
+# envs: vector-env workers import the module afresh).
+#: arena length or width in metres, at most
+MAX_ARENA_M = 1000.0
+#: tiles (geoms) per arena, at most: a 50 x 50 grid, about 0.2 s per build
+MAX_TILES = 2500
+#: heightfield cells per arena, at most: ~10x the largest preset, about 0.4 s per build
+MAX_HFIELD_CELLS = 2_000_000
 
 PRESETS: dict[str, dict] = {
     # paper 000 (Bai 2019): the Jackal's five terrains
@@ -47,6 +67,90 @@ _DEFAULTS = {
     "patches": {"tile_m": 1.0, "n_x": 16, "n_y": 6, "n_patches": 8},
 }
 _ALLOWED_KEYS = {k: {"kind", "materials", *v} for k, v in _DEFAULTS.items()}
+
+
+def _validate(kind: str, materials: tuple[str, ...], p: dict) -> None:
+    """Types and ranges of every layout value (named), then the course bounds and size guards."""
+    if not isinstance(kind, str) or kind not in KINDS:
+        raise ValueError(f"unknown layout kind {kind!r}; allowed: {list(KINDS)}")
+    if not materials:
+        raise ValueError("layout needs a non-empty list `materials`")
+    for m in materials:
+        if not isinstance(m, str):
+            raise ValueError(f"layout materials must be names, got {m!r}; allowed: "
+                             f"{list(MATERIAL_NAMES)}")
+        get_material(m)  # raises with the allowed names
+    missing = sorted(set(_DEFAULTS[kind]) - set(p))
+    if missing:
+        raise ValueError(f"layout params lack {missing} for a {kind} layout")
+    if kind == "stripes":
+        lengths = p["length_m"]
+        if isinstance(lengths, list | tuple | np.ndarray):
+            if len(lengths) not in (1, len(materials)):
+                raise ValueError(f"layout length_m has {len(lengths)} values for "
+                                 f"{len(materials)} materials (give 1 or one per material)")
+            for i, v in enumerate(lengths):
+                checks.check_real(f"layout length_m[{i}]", v, 0.0, strict=True)
+        else:
+            checks.check_real("layout length_m", lengths, 0.0, strict=True)
+        checks.check_real("layout width_m", p["width_m"], 0.0, strict=True)
+        checks.check_real("layout lead_in_m", p["lead_in_m"], 0.0)
+        checks.check_bool("layout shuffle", p["shuffle"])
+    else:
+        checks.check_real("layout tile_m", p["tile_m"], 0.0, strict=True)
+        for k in ("n_x", "n_y") + (("n_patches",) if kind == "patches" else ()):
+            checks.check_int(f"layout {k}", p[k])
+    _check_size(kind, materials, p)
+
+
+def _cells(lx: float, ly: float, cell: float) -> int:
+    """Heightfield cells of one tile (``heightfield._lattice`` along both axes)."""
+    return (max(2, int(round(lx / cell))) + 1) * (max(2, int(round(ly / cell))) + 1)
+
+
+def _check_size(kind: str, materials: tuple[str, ...], p: dict) -> None:
+    """Course at least MIN_COURSE_M x MIN_WIDTH_M; arena, tiles and cells within the guards."""
+    mats = [get_material(m) for m in materials]
+    cell = [m.hfield_cell_m if m.surface == "hfield" else 0.0 for m in mats]
+    if kind == "stripes":
+        lengths = np.broadcast_to(np.atleast_1d(np.asarray(p["length_m"], float)),
+                                  (len(mats),))
+        lead, width = float(p["lead_in_m"]), float(p["width_m"])
+        far, total, tiles = float(lengths.sum()), lead + float(lengths.sum()), len(mats)
+        what = "the sum of length_m"
+    else:
+        tile, nx, ny = float(p["tile_m"]), int(p["n_x"]), int(p["n_y"])
+        far, total, width, tiles = tile * nx - 1.0, tile * nx, tile * ny, nx * ny
+        what = "n_x x tile_m - 1: grids start 1 m inside the first column"
+    if far < MIN_COURSE_M:
+        raise ValueError(f"layout course is {far:g} m long ({what}); the robots start at x = 0 "
+                         f"and need at least MIN_COURSE_M = {MIN_COURSE_M} m ahead")
+    if width < MIN_WIDTH_M:
+        raise ValueError(f"layout is {width:g} m wide; at least MIN_WIDTH_M = {MIN_WIDTH_M} m")
+    limit = "terrain_env.terrain.layout.{}"
+    for name, size in (("length (m)", total), ("width (m)", width)):
+        if size > MAX_ARENA_M:
+            raise ValueError(checks.above_limit(f"layout {name}", size, MAX_ARENA_M,
+                                                limit.format("MAX_ARENA_M")))
+    if tiles > MAX_TILES:
+        raise ValueError(checks.above_limit("layout tile count", tiles, MAX_TILES,
+                                            limit.format("MAX_TILES")))
+    if kind == "patches" and int(p["n_patches"]) > MAX_TILES:
+        raise ValueError(checks.above_limit("layout n_patches", int(p["n_patches"]), MAX_TILES,
+                                            limit.format("MAX_TILES")))
+    finest = min((c for c in cell if c > 0), default=0.0)
+    if not finest:
+        return
+    if kind == "stripes":  # the lead-in widens whichever stripe comes first
+        per = [_cells(float(v), width, c) if c else 0 for v, c in zip(lengths, cell, strict=True)]
+        extra = max(_cells(float(v) + lead, width, c) - n if c else 0
+                    for v, c, n in zip(lengths, cell, per, strict=True))
+        n_cells = sum(per) + extra
+    else:  # tiles are drawn at random: every tile may be the finest material
+        n_cells = tiles * _cells(tile, tile, finest)
+    if n_cells > MAX_HFIELD_CELLS:
+        raise ValueError(checks.above_limit("layout heightfield cells", n_cells,
+                                            MAX_HFIELD_CELLS, limit.format("MAX_HFIELD_CELLS")))
 
 
 @dataclass(frozen=True)
@@ -97,11 +201,19 @@ class TileMap:
 
 @dataclass(frozen=True)
 class TerrainLayout:
-    """A validated layout description; ``sample(rng)`` realises it."""
+    """A validated layout description; ``sample(rng)`` realises it.
+
+    Validated at construction (``__post_init__``): types and ranges of every value, named; the
+    course at least ``MIN_COURSE_M`` long and ``MIN_WIDTH_M`` wide; and the size guards
+    ``MAX_ARENA_M``, ``MAX_TILES`` and ``MAX_HFIELD_CELLS`` (see the module's constants).
+    """
 
     kind: str
     materials: tuple[str, ...]
     params: dict
+
+    def __post_init__(self) -> None:
+        _validate(self.kind, self.materials, self.params)
 
     @classmethod
     def from_spec(cls, spec: dict | str | TerrainLayout) -> TerrainLayout:
@@ -116,46 +228,20 @@ class TerrainLayout:
             raise ValueError(f"layout must be a dict or a preset name, got {type(spec).__name__}")
         spec = copy.deepcopy(spec)
         kind = spec.get("kind")
-        if kind not in KINDS:
+        if not isinstance(kind, str) or kind not in KINDS:
             raise ValueError(f"unknown layout kind {kind!r}; allowed: {list(KINDS)}")
         unknown = set(spec) - _ALLOWED_KEYS[kind]
         if unknown:
             raise ValueError(
-                f"unknown key(s) {sorted(unknown)} for a {kind} layout; "
+                f"unknown key(s) {sorted(unknown, key=str)} for a {kind} layout; "
                 f"allowed: {sorted(_ALLOWED_KEYS[kind])}"
             )
         materials = spec.get("materials")
-        if not materials or isinstance(materials, str):
-            raise ValueError("layout needs a non-empty list `materials`")
-        for m in materials:
-            get_material(m)  # raises with the allowed names
+        if not isinstance(materials, list | tuple) or not materials:
+            raise ValueError(f"layout needs a non-empty list `materials`, got {materials!r}")
         params = {**_DEFAULTS[kind], **{k: v for k, v in spec.items()
                                          if k not in ("kind", "materials")}}
-        cls._validate(kind, materials, params)
         return cls(kind, tuple(materials), params)
-
-    @staticmethod
-    def _validate(kind: str, materials: list[str], p: dict) -> None:
-        def positive(name: str, value) -> None:
-            vals = np.atleast_1d(np.asarray(value, dtype=float))
-            if vals.size == 0 or not np.all(np.isfinite(vals)) or np.any(vals <= 0):
-                raise ValueError(f"layout {name} must be > 0, got {value!r}")
-
-        if kind == "stripes":
-            positive("length_m", p["length_m"])
-            positive("width_m", p["width_m"])
-            lengths = np.atleast_1d(p["length_m"])
-            if lengths.size not in (1, len(materials)):
-                raise ValueError(
-                    f"length_m has {lengths.size} values for {len(materials)} materials"
-                )
-            if p["lead_in_m"] < 0:
-                raise ValueError(f"layout lead_in_m must be >= 0, got {p['lead_in_m']!r}")
-        else:
-            positive("tile_m", p["tile_m"])
-            for k in ("n_x", "n_y") + (("n_patches",) if kind == "patches" else ()):
-                if int(p[k]) != p[k] or p[k] < 1:
-                    raise ValueError(f"layout {k} must be a positive integer, got {p[k]!r}")
 
     def to_spec(self) -> dict:
         return {"kind": self.kind, "materials": list(self.materials), **self.params}

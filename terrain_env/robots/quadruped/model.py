@@ -13,6 +13,7 @@ position actuator per joint. ``QuadrupedSpec`` names its joints, feet and IMU si
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,6 +27,7 @@ from terrain_env.robots.quadruped.constants import (
     JOINT_NAMES,
 )
 from terrain_env.robots.quadruped.kinematics import LegGeometry, LegKinematics
+from terrain_env.utils.checks import check_real, check_str
 
 XMLS = Path(__file__).resolve().parent / "xmls"
 QUADRUPED_XML = XMLS / "quadruped.xml"
@@ -47,6 +49,24 @@ class QuadrupedSpec:
     trunk_body: str | None = None  # None: the parent body of the IMU site
     standing_height: float | None = None  # trunk height when standing; None: 0.72 x leg length
 
+    def __post_init__(self) -> None:
+        # MuJoCo's name lookups crash the process on a non-string name: check every name first
+        for key, n in (("joints", 12), ("foot_geoms", 4), ("foot_sites", 4)):
+            names = getattr(self, key)
+            if not isinstance(names, tuple | list) or len(names) != n:
+                got = len(names) if isinstance(names, tuple | list) else repr(names)
+                raise ValueError(f"robot spec {key} needs {_ORDER[key]}, got {got}")
+            for i, name in enumerate(names):
+                check_str(f"robot spec {key}[{i}]", name)
+            if len(set(names)) != n:
+                raise ValueError(f"robot spec {key} names must be distinct, got {list(names)}")
+            object.__setattr__(self, key, tuple(names))
+        check_str("robot spec imu_site", self.imu_site)
+        if self.trunk_body is not None:
+            check_str("robot spec trunk_body", self.trunk_body)
+        if self.standing_height is not None:
+            check_real("robot spec standing_height", self.standing_height, 0.0, strict=True)
+
     @classmethod
     def from_dict(cls, spec: dict | None) -> QuadrupedSpec:
         """Build from a plain dict (e.g. gym.make kwargs), rejecting unknown keys by name."""
@@ -54,12 +74,17 @@ class QuadrupedSpec:
             return cls()
         if isinstance(spec, cls):
             return spec
+        if not isinstance(spec, dict):
+            raise ValueError(f"robot_spec must be a QuadrupedSpec, a dict or None, got {spec!r}")
         allowed = set(cls.__dataclass_fields__)
-        unknown = sorted(set(spec) - allowed)
+        unknown = sorted(set(spec) - allowed, key=str)
         if unknown:
             raise ValueError(f"unknown robot spec key(s) {unknown}; allowed: {sorted(allowed)}")
-        kw = {k: tuple(v) if isinstance(v, list) else v for k, v in spec.items()}
-        return cls(**kw)
+        return cls(**spec)
+
+
+_ORDER = {"joints": "12 joints (FL, FR, RL, RR x hip, thigh, calf)",
+          "foot_geoms": "4 names (FL, FR, RL, RR)", "foot_sites": "4 names (FL, FR, RL, RR)"}
 
 
 def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str, what: str, xml: str) -> int:
@@ -95,19 +120,20 @@ class QuadrupedModel:
         path = Path(xml_file) if xml_file is not None else QUADRUPED_XML
         if not path.is_file():
             raise ValueError(f"quadruped xml_file {str(path)!r} does not exist")
+        spec = QuadrupedSpec.from_dict(spec)  # names checked before MuJoCo sees them
         model = mujoco.MjModel.from_xml_path(str(path))
-        return cls.from_model(model, QuadrupedSpec.from_dict(spec), str(path))
+        ts = float(model.opt.timestep)
+        if not (math.isfinite(ts) and ts > 0):
+            raise ValueError(f"quadruped xml_file {str(path)!r}: <option timestep> must be a "
+                             f"finite number > 0 s, got {ts!r}")
+        return cls.from_model(model, spec, str(path))
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel, spec: QuadrupedSpec, xml: str) -> QuadrupedModel:
         """Check every name of ``spec`` in ``model`` and derive the leg geometry."""
         obj = mujoco.mjtObj
-        if len(spec.joints) != 12:
-            raise ValueError(f"robot spec needs 12 joints (FL, FR, RL, RR x hip, thigh, calf), "
-                             f"got {len(spec.joints)}")
-        for key in ("foot_geoms", "foot_sites"):
-            if len(getattr(spec, key)) != 4:
-                raise ValueError(f"robot spec {key} needs 4 names (FL, FR, RL, RR)")
+        if not isinstance(spec, QuadrupedSpec):  # its names are checked (mj_name2id crashes)
+            raise ValueError(f"spec must be a QuadrupedSpec, got {spec!r}")
         jids = np.array([_id(model, obj.mjOBJ_JOINT, n, "joint", xml) for n in spec.joints])
         for n, j in zip(spec.joints, jids, strict=True):
             if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from terrain_env.robots.rover.constants import MAX_SPEED, WHEEL_RADIUS
+from terrain_env.utils.checks import check_choice
 
 _XMLS = Path(__file__).parent / "xmls"
 
@@ -84,7 +85,5 @@ ROVERS: dict[str, RoverSpec] = {
 
 
 def get_rover(name: str) -> RoverSpec:
-    try:
-        return ROVERS[name]
-    except KeyError:
-        raise ValueError(f"unknown rover {name!r}; allowed: {sorted(ROVERS)}") from None
+    check_choice("rover", name, sorted(ROVERS))  # also for unhashable names
+    return ROVERS[name]
