@@ -56,3 +56,16 @@ def test_blind_speed_is_the_best_single_speed_for_the_course_mix():
     tuned = {**table, "tuned_on_course": {"materials": ["b", "a"], "blind": 1.0}}
     assert blind_speed(tuned, ["a", "b"]) == 1.0  # tuned on exactly this mix: its blind speed
     assert blind_speed(tuned, ["a"]) == 1.0 and blind_speed(tuned, ["b"]) == 0.5
+
+
+def test_unknown_ground_and_low_confidence_drive_the_safe_speed() -> None:
+    classes = ("concrete", "sand", "unknown")
+    s = RoverSpeedScheduler(classes, slice(0, 3), unknown_threshold=0.5, min_confidence=0.6)
+    fast = s.speed(np.array([0.9, 0.1, 0.0]))
+    assert fast == s._v[0] and fast > s.safe_speed
+    assert s.speed(np.array([0.3, 0.1, 0.6])) == s.safe_speed  # unknown holds the belief
+    assert s.speed(np.array([0.45, 0.4, 0.15])) == s.safe_speed  # top known class 0.53 < 0.6
+    off = RoverSpeedScheduler(classes, slice(0, 3), unknown_threshold=1.0, min_confidence=0.0)
+    assert off.speed(np.array([0.3, 0.1, 0.6])) == off._v[0]
+    with pytest.raises(ValueError, match="min_confidence must be a probability"):
+        RoverSpeedScheduler(classes, slice(0, 3), min_confidence=1.5)

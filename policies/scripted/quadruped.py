@@ -4,6 +4,9 @@ The table (``gait_table.json``, written by ``examples/quadruped_gait_search.py``
 condition of paper 002 (flat, slippery, slope, uneven, soft), the gait setting that scored best
 in a grid search, and the best single ("blind") setting. The controller tracks the task's
 velocity command scaled by the setting's speed factor.
+
+On ground the belief cannot name (an ``unknown`` belief, see ``TerrainBelief``) it takes the
+``safe`` setting: the table's slowest, highest-stepping condition setting, the careful choice.
 """
 
 from __future__ import annotations
@@ -63,10 +66,16 @@ class GaitScheduler:
         self.settings = {c: GaitSetting(**{k: table["conditions"][c][k] for k in keys})
                          for c in CONDITIONS}
         self.blind_setting = GaitSetting(**{k: table["blind"][k] for k in keys})
+        self.safe_setting = min(self.settings.values(),
+                                key=lambda g: (g.speed_factor, -g.step_height))
         self.blind = blind
 
-    def action(self, command: np.ndarray, labels: np.ndarray | None = None) -> np.ndarray:
-        """Gait action for a command and the believed terrain labels (ignored when blind)."""
+    def action(self, command: np.ndarray, labels: np.ndarray | None = None,
+               unknown: bool = False) -> np.ndarray:
+        """Gait action for a command and the believed terrain labels (ignored when blind);
+        ``unknown``: the belief says the ground is none it knows."""
         if self.blind or labels is None:
             return self.blind_setting.action(command)
+        if unknown:
+            return self.safe_setting.action(command)
         return self.settings[condition_from_labels(labels)].action(command)

@@ -8,6 +8,12 @@ move the optimum). Steering is the env's lane assist, so the action's
 yaw part is 0. Belief modes: ``argmax`` (speed of the most likely terrain), ``expected``
 (probability-weighted speed), ``cautious`` (the slowest speed among terrains with probability
 >= ``threshold``: a costly confusion, ice taken for concrete, is avoided at the price of speed).
+
+Unseen ground: a belief may carry an ``unknown`` entry (a classifier with novelty scores, see
+``TerrainBelief``). In every mode, when ``unknown`` holds at least ``unknown_threshold`` of the
+belief, or the top known class less than ``min_confidence``, the scheduler drives the
+``safe_speed`` (default: the slowest speed of the table), the careful choice on ground it
+cannot name. ``min_confidence=0`` and ``unknown_threshold=1`` turn that off.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ from terrain_env.robots.rover import MAX_SPEED
 
 SPEED_TABLE = Path(__file__).resolve().parent / "rover_speed_table.json"
 MODES = ("argmax", "expected", "cautious")
+UNKNOWN = "unknown"  # the belief entry of a classifier's novelty detector
 
 
 def load_speed_table(table: dict | str | Path | None = None) -> dict:
@@ -61,20 +68,34 @@ class RoverSpeedScheduler:
     def __init__(self, classes: Sequence[str] = (), belief_slice: slice | None = None,
                  table: dict | str | Path | None = None, mode: str = "argmax",
                  blind: bool = False, threshold: float = 0.2, max_speed: float = MAX_SPEED,
-                 materials: Sequence[str] | None = None):
+                 materials: Sequence[str] | None = None, unknown_threshold: float = 0.5,
+                 min_confidence: float = 0.0, safe_speed: float | None = None):
         if mode not in MODES:
             raise ValueError(f"unknown mode {mode!r}; allowed: {list(MODES)}")
+        for name, v in (("threshold", threshold), ("unknown_threshold", unknown_threshold),
+                        ("min_confidence", min_confidence)):
+            if not (isinstance(v, int | float) and 0 <= v <= 1):
+                raise ValueError(f"{name} must be a probability in [0, 1], got {v!r}")
         self.table = load_speed_table(table)
         self.classes = tuple(classes)
         self.belief_slice = belief_slice
         self.mode, self.blind, self.threshold = mode, bool(blind or belief_slice is None), threshold
         self.max_speed = float(max_speed)  # the env's full drive speed: action = speed / this
         speeds = self.table["speeds"]
-        missing = [c for c in self.classes if c not in speeds]
+        missing = [c for c in self.classes if c not in speeds and c != UNKNOWN]
         if missing and not self.blind:
             raise ValueError(f"speed table has no speed for {missing}; it has {sorted(speeds)}")
         self.blind_speed = blind_speed(self.table, materials)
-        self._v = np.array([speeds.get(c, self.blind_speed) for c in self.classes], float)
+        self.safe_speed = float(min(speeds.values()) if safe_speed is None else safe_speed)
+        if not 0 < self.safe_speed <= self.max_speed:
+            raise ValueError(f"safe_speed must be in (0, {self.max_speed}] m/s, got {safe_speed!r}")
+        self.unknown_threshold, self.min_confidence = float(unknown_threshold), \
+            float(min_confidence)
+        self._unknown = self.classes.index(UNKNOWN) if UNKNOWN in self.classes else None
+        known = [i for i, c in enumerate(self.classes) if c != UNKNOWN]
+        self._known = np.array(known, np.int64)
+        self._v = np.array([speeds[self.classes[i]] if self.classes[i] in speeds
+                            else self.blind_speed for i in known], float)
 
     @classmethod
     def from_env(cls, env, **kw) -> RoverSpeedScheduler:
@@ -95,7 +116,11 @@ class RoverSpeedScheduler:
         """Commanded speed (m/s) for a belief vector over ``classes``."""
         if self.blind or belief is None:
             return self.blind_speed
-        p = np.asarray(belief, float)
+        full = np.asarray(belief, float)
+        p = full[self._known]
+        if (self._unknown is not None and full[self._unknown] >= self.unknown_threshold) or \
+                p.max() / max(p.sum(), 1e-9) < self.min_confidence:
+            return self.safe_speed
         if self.mode == "argmax":
             return float(self._v[int(np.argmax(p))])
         if self.mode == "expected":
