@@ -10,11 +10,19 @@ File layout (written by :func:`write_dataset`, e.g. from the simulator's ``colle
     /runs/<i>              attrs: run_id, speed, seed, layout, motion, robot
 
 Splits are by run, never by window: overlapping windows of one run are near copies.
+
+:func:`load_dataset` checks a file as :func:`write_dataset` checks what it writes (the same
+functions: meta, then each run), so a damaged or hand-made file fails at load with the file and
+the run named instead of training on mislabelled data: terrain indices outside the classes (a
+``-1`` would index the last class), a ``channels`` list that does not name every sensor column,
+missing groups or attributes, JSON that does not parse, unreadable chunks, non-finite sensors.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import numbers
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -30,6 +38,7 @@ from terrain_env.utils.files import atomic_path, json_default
 FORMAT = "terrain-gym-dataset"
 FORMAT_VERSION = 1
 RUN_ATTRS = ("run_id", "speed", "seed", "layout", "motion", "robot")
+MAX_SAMPLES = 10**8  # per run (about 70 h at 400 Hz): a larger declared shape is refused unread
 
 
 @dataclass
@@ -57,28 +66,90 @@ class Windows(NamedTuple):
     speeds: np.ndarray  # [n]
 
 
-def _check_run(i: int, run: dict, n_channels: int, n_classes: int) -> None:
+def _names(meta: dict, key: str, where: str) -> tuple[str, ...]:
+    value = meta[key]
+    if not isinstance(value, (list, tuple)) or not value or \
+            not all(isinstance(v, str) and v for v in value) or len(set(value)) != len(value):
+        raise ValueError(f"{where}: meta {key!r} must be a non-empty list of distinct names, got "
+                         f"{value!r:.200}")
+    return tuple(value)
+
+
+def _check_meta(meta, where: str) -> tuple[tuple[str, ...], float, tuple[str, ...]]:
+    """``(channels, sample_rate_hz, classes)`` of valid meta, else a ValueError naming ``where``."""
+    if not isinstance(meta, dict):
+        raise ValueError(f"{where}: meta must be a JSON object, got {type(meta).__name__}")
+    for key in ("sample_rate_hz", "channels", "classes"):
+        if key not in meta:
+            raise ValueError(f"{where}: meta needs {key!r}; got keys {sorted(meta)}")
+    rate = meta["sample_rate_hz"]
+    if isinstance(rate, bool) or not isinstance(rate, numbers.Real) or \
+            not (math.isfinite(rate) and rate > 0):
+        raise ValueError(f"{where}: meta 'sample_rate_hz' must be a number > 0, got {rate!r}")
+    return _names(meta, "channels", where), float(rate), _names(meta, "classes", where)
+
+
+def _check_run(i, run: dict, n_channels: int, n_classes: int, where: str = "dataset") -> None:
+    """One run against the meta: shapes, dtypes, terrain indices in range, finite sensors."""
+    at = f"{where}: run {i}"
     s = np.asarray(run.get("sensors"))
-    if s.ndim != 2 or s.shape[1] != n_channels:
-        raise ValueError(f"run {i}: sensors must be [T, {n_channels}], got {s.shape}")
+    if s.ndim != 2 or s.shape[1] != n_channels or s.dtype.kind not in "biuf":
+        raise ValueError(f"{at}: sensors must be numbers [T, {n_channels}] (one column per "
+                         f"name in meta 'channels'), got {s.dtype} {s.shape}")
+    if not np.isfinite(s).all():
+        bad = np.argwhere(~np.isfinite(s))[0]
+        raise ValueError(f"{at}: sensors hold NaN or inf (first at sample {bad[0]}, column "
+                         f"{bad[1]})")
     t = np.asarray(run.get("terrain"))
-    if t.shape != (len(s),) or (len(t) and (t.min() < 0 or t.max() >= n_classes)):
-        raise ValueError(f"run {i}: terrain must be [T={len(s)}] indices in [0, {n_classes}), "
-                         f"got shape {t.shape}")
+    if t.shape != (len(s),) or (len(t) and t.dtype.kind not in "iu"):
+        raise ValueError(f"{at}: terrain must be [T={len(s)}] integer indices into meta "
+                         f"'classes', got {t.dtype} {t.shape}")
+    if len(t) and (t.min() < 0 or t.max() >= n_classes):
+        wrong = t[(t < 0) | (t >= n_classes)]
+        raise ValueError(f"{at}: terrain indices must be in [0, {n_classes}) (meta 'classes'), "
+                         f"got {sorted(set(wrong.tolist()))[:5]} at {len(wrong)} samples")
     for key, width in (("labels", len(LABEL_NAMES)), ("command", 6)):
-        if key in run and run[key] is not None and np.shape(run[key]) != (len(s), width):
-            raise ValueError(f"run {i}: {key} must be [T={len(s)}, {width}], "
-                             f"got {np.shape(run[key])}")
+        value = run.get(key)
+        if value is None:
+            continue
+        value = np.asarray(value)
+        if value.shape != (len(s), width) or value.dtype.kind not in "biuf":
+            raise ValueError(f"{at}: {key} must be numbers [T={len(s)}, {width}], got "
+                             f"{value.dtype} {value.shape}")
+        if key == "command" and not np.isfinite(value).all():
+            raise ValueError(f"{at}: command holds NaN or inf")
+    attrs = run.get("attrs", {})
+    if not isinstance(attrs, dict):
+        raise ValueError(f"{at}: attrs must be a dict (JSON object), got {type(attrs).__name__}")
+    speed = attrs.get("speed")
+    if speed is not None and (isinstance(speed, bool) or not isinstance(speed, numbers.Real)
+                              or not math.isfinite(speed)):
+        raise ValueError(f"{at}: attrs 'speed' must be a finite number, got {speed!r}")
+    rid = attrs.get("run_id")
+    if rid is not None and (isinstance(rid, bool) or not isinstance(rid, (str, numbers.Integral))):
+        raise ValueError(f"{at}: attrs 'run_id' must be a whole number or a name, got {rid!r}")
+
+
+def _check_runs(runs: Sequence[dict], meta, where: str,
+                names: Sequence[str] | None = None) -> None:
+    channels, _, classes = _check_meta(meta, where)
+    if not runs:
+        raise ValueError(f"{where}: a dataset needs at least one run")
+    ids: dict = {}
+    for i, run in enumerate(runs):
+        i = names[i] if names is not None else i
+        _check_run(i, run, len(channels), len(classes), where)
+        rid = run.get("attrs", {}).get("run_id", i)
+        if rid in ids:
+            raise ValueError(f"{where}: runs {ids[rid]} and {i} share run_id {rid!r} (splits by "
+                             f"run would mix them)")
+        ids[rid] = i
 
 
 def write_dataset(path: str | os.PathLike, runs: Sequence[dict], meta: dict) -> None:
-    """Write runs atomically (temporary file, then rename): a crash never leaves half a file."""
-    for key in ("sample_rate_hz", "channels", "classes"):
-        if key not in meta:
-            raise ValueError(f"meta needs {key!r}; got keys {sorted(meta)}")
-    C, K = len(meta["channels"]), len(meta["classes"])
-    for i, run in enumerate(runs):
-        _check_run(i, run, C, K)
+    """Write runs atomically (temporary file, then rename): a crash never leaves half a file.
+    Checks first what :func:`load_dataset` checks."""
+    _check_runs(runs, meta, os.fspath(path))
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = FORMAT_VERSION
@@ -100,25 +171,68 @@ def write_dataset(path: str | os.PathLike, runs: Sequence[dict], meta: dict) -> 
             r.attrs["attrs"] = json.dumps(attrs, default=json_default)
 
 
-def load_dataset(path: str | os.PathLike) -> Dataset:
-    """Read a file written by :func:`write_dataset` (ValueError if it is not one)."""
+def _json_attr(obj, name: str, where: str):
+    if name not in obj.attrs:
+        raise ValueError(f"{where}: the {name!r} attribute is missing")
     try:
-        f = h5py.File(os.fspath(path), "r")
+        return json.loads(obj.attrs[name])
+    except (TypeError, ValueError) as err:  # JSONDecodeError, bytes that are not UTF-8
+        raise ValueError(f"{where}: the {name!r} attribute is not valid JSON ({err})") from None
+
+
+def _read_run(r, key: str, n_channels: int, where: str) -> dict:
+    at = f"{where}: run {key}"
+    if not isinstance(r, h5py.Group):
+        raise ValueError(f"{at} is not an HDF5 group")
+    for name in ("sensors", "terrain"):
+        if not isinstance(r.get(name), h5py.Dataset):
+            raise ValueError(f"{at}: the {name!r} dataset is missing")
+    shape = r["sensors"].shape
+    if len(shape) != 2 or shape[1] != n_channels or shape[0] > MAX_SAMPLES:
+        raise ValueError(f"{at}: sensors must be [T <= {MAX_SAMPLES}, {n_channels}] (one column "
+                         f"per name in meta 'channels'), got {shape}")
+    run: dict = {}
+    for name in ("sensors", "terrain", "labels", "command"):
+        if name not in r:
+            continue
+        if not isinstance(r[name], h5py.Dataset) or r[name].shape[:1] != shape[:1]:
+            raise ValueError(f"{at}: {name!r} must be a dataset of T={shape[0]} rows")
+        try:
+            run[name] = r[name][()]
+        except (OSError, ValueError, TypeError, RuntimeError) as err:  # corrupt chunks
+            raise ValueError(f"{at}: cannot read {name!r} ({err})") from None
+    run["attrs"] = _json_attr(r, "attrs", at)
+    return run
+
+
+def load_dataset(path: str | os.PathLike) -> Dataset:
+    """Read and check a file written by :func:`write_dataset`; ValueError naming the file and
+    the run for anything else."""
+    where = os.fspath(path)
+    try:
+        f = h5py.File(where, "r")
     except OSError as err:
-        raise ValueError(f"{path} is not a readable HDF5 dataset file: {err}") from err
+        raise ValueError(f"{where} is not a readable HDF5 dataset file: {err}") from err
     with f:
-        if f.attrs.get("format") != FORMAT:
-            raise ValueError(f"{path} is not a terrain-gym dataset (format attribute "
-                             f"{f.attrs.get('format')!r})")
-        meta = json.loads(f.attrs["meta"])
-        runs = []
-        for key in sorted(f["runs"], key=int):
-            r = f["runs"][key]
-            run = {k: r[k][()] for k in ("sensors", "terrain", "labels", "command") if k in r}
-            run["attrs"] = json.loads(r.attrs["attrs"])
-            runs.append(run)
-    return Dataset(runs, tuple(meta["channels"]), float(meta["sample_rate_hz"]),
-                   tuple(meta["classes"]), meta)
+        fmt = f.attrs.get("format")
+        if fmt != FORMAT:
+            raise ValueError(f"{where} is not a terrain-gym dataset (format attribute {fmt!r})")
+        version = f.attrs.get("format_version")
+        if version != FORMAT_VERSION:
+            raise ValueError(f"{where} has format version {version!r}; this software reads "
+                             f"version {FORMAT_VERSION}")
+        meta = _json_attr(f, "meta", where)
+        channels, rate, classes = _check_meta(meta, where)
+        if not isinstance(f.get("runs"), h5py.Group):
+            raise ValueError(f"{where}: the 'runs' group is missing")
+        keys = list(f["runs"])
+        bad = [k for k in keys if not k.isdigit()]
+        if bad:
+            raise ValueError(f"{where}: run names must be 0, 1, ..., got {bad[:5]}")
+        keys.sort(key=int)
+        runs = [_read_run(f["runs"][k], k, len(channels), where) for k in keys]
+    _check_runs(runs, meta, where, keys)
+    return Dataset(runs, channels, rate, classes, meta)
 
 
 def make_windows(dataset: Dataset, window_s: float, hop_s: float, rate_hz: float | None = None,
@@ -142,9 +256,14 @@ def make_windows(dataset: Dataset, window_s: float, hop_s: float, rate_hz: float
     cols = [dataset.channels.index(c) for c in names]
     classes = np.array(dataset.classes)
     out: dict[str, list] = {k: [] for k in Windows._fields}
-    for run in dataset.runs:
-        x = np.asarray(run["sensors"], np.float64)[:, cols]
-        terrain = np.asarray(run["terrain"])
+    for i, run in enumerate(dataset.runs):
+        sensors, terrain = np.asarray(run["sensors"], np.float64), np.asarray(run["terrain"])
+        if sensors.ndim != 2 or sensors.shape[1] != len(dataset.channels) or \
+                (len(terrain) and not 0 <= terrain.min() <= terrain.max() < len(classes)):
+            raise ValueError(f"run {i}: sensors {sensors.shape} must have one column per "
+                             f"channel ({len(dataset.channels)}) and terrain indices must be in "
+                             f"[0, {len(classes)})")
+        x = sensors[:, cols]
         labels = np.asarray(run.get("labels", np.full((len(x), 4), np.nan)), np.float32)
         if rate != dataset.sample_rate_hz:
             rs = StreamResampler(dataset.sample_rate_hz, rate, len(cols))

@@ -23,6 +23,8 @@ import numpy as np
 
 from terrain_env.registration import ROBOT_IDS
 from terrain_env.utils.files import atomic_path, write_atomic
+from terrain_env.utils.limits import MAX_PARALLEL, MAX_SEED, MAX_STEPS
+from terrain_env.utils.outputs import Output, check_outputs
 
 ENV_IDS = ROBOT_IDS
 
@@ -83,13 +85,39 @@ def tensorboard_available() -> bool:
     return True
 
 
+NORMALIZATION_FILE = "obs_normalization.json"
+#: keys every file of that name written by :func:`train` holds
+CONFIG_KEYS = ("robot", "belief", "algo", "normalize")
+NORMALIZATION_KEYS = ("mean", "var", "clip_obs", "epsilon")
+
+
+def policy_paths(out: str | os.PathLike, belief: Any = "none", normalize: bool = True,
+                 role: str = "out") -> tuple[list[Output], dict[str, Any]]:
+    """What :func:`train` writes (the folder, then the files with fixed names in it) and
+    reads (a classifier belief), for ``terrain_env.utils.outputs.check_outputs``."""
+    from terrain_env.wrappers.belief import SOURCES
+
+    out = Path(out)
+    where = f"written by train-policy in {role}"
+    files = [Output(out / "model.zip", "zip", where, named=False),
+             Output(out / "config.json", "json", where, named=False, keys=CONFIG_KEYS),
+             Output(out / "checkpoints", "folder", where, named=False)]
+    if normalize:
+        files += [Output(out / "vecnormalize.pkl", "pickle", where, named=False),
+                  Output(out / NORMALIZATION_FILE, "json", where, named=False,
+                         keys=NORMALIZATION_KEYS)]
+    inputs = {"belief": os.fspath(belief)} if isinstance(belief, (str, os.PathLike)) and \
+        os.fspath(belief) not in SOURCES else {}
+    return [Output(out, "folder", role), *files], inputs
+
+
 def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
           out: str | os.PathLike = "runs/policy", algo: str = "ppo", n_envs: int = 4,
           layout: str | dict | None = None, belief_kwargs: dict | None = None,
           normalize: bool = True, checkpoint_every: int = 50_000, subprocess: bool = False,
           algo_kwargs: dict | None = None, tensorboard: bool = True, verbose: int = 0,
           torch_threads: int | None = 1, obs_fields: Sequence[str] | None = None,
-          env_kwargs: dict | None = None) -> Path:
+          env_kwargs: dict | None = None, force: bool = False) -> Path:
     """Train ``algo`` for ``steps`` env steps; returns the path of the saved model.
 
     ``tensorboard=True`` logs to TensorBoard under ``out/tb`` when it is installed; when it is
@@ -99,7 +127,9 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
     ``obs_fields``: keep only these fields of the env's observation (``ObservationFields``; the
     belief is appended after them); saved in ``config.json``, so ``compare`` builds its envs
     the same way. ``env_kwargs`` (e.g. ``{"action_mode": "speed"}``) go to the robot env and
-    are saved there too.
+    are saved there too. ``out`` is checked before the envs are built
+    (``terrain_env.utils.outputs``; ``force`` writes over files of another kind or not
+    written by this function).
     """
     import torch
     from stable_baselines3 import PPO, SAC
@@ -111,8 +141,12 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
         raise ValueError(f"unknown algo {algo!r}; allowed: {list(ALGOS)}")
     if algo == "sac" and robot != "rover":
         raise ValueError(f"SAC is set up for the rover only, got robot {robot!r}")
-    if steps < 1:
-        raise ValueError(f"steps must be >= 1, got {steps!r}")
+    for name, value, low, high in (("steps", steps, 1, MAX_STEPS), ("seed", seed, 0, MAX_SEED),
+                                   ("n_envs", n_envs, 1, MAX_PARALLEL)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or \
+                not low <= value <= high:
+            raise ValueError(f"{name} must be a whole number in [{low}, {high}], got {value!r}")
+    check_outputs(*policy_paths(out, belief, normalize), force, "force=True")
     if torch_threads is not None:
         torch.set_num_threads(int(torch_threads))
     out = Path(out)
@@ -156,9 +190,6 @@ def train(robot: str, belief: Any = "none", steps: int = 100_000, seed: int = 0,
     write_atomic(out / "config.json", json.dumps(config, indent=1, default=str))
     venv.close()
     return path
-
-
-NORMALIZATION_FILE = "obs_normalization.json"
 
 
 def save_normalization(vec_normalize, directory: str | os.PathLike) -> Path:

@@ -101,7 +101,7 @@ def test_version_from_the_console_script() -> None:
 
 
 BAD = [
-    (["demo", "--speed", "fast"], "argument --speed: expected a number > 0, got 'fast'"),
+    (["demo", "--speed", "fast"], "argument --speed: expected a number in (0, 2], got 'fast'"),
     (["signatures", "--materials", "concrete,cheese"], "unknown material(s) ['cheese']"),
     (["collect", "--speeds", "1,x", "--out", "d.h5"], "expected comma-separated numbers > 0"),
     (["collect", "--layout", "moon", "--out", "d.h5"], "unknown layout preset 'moon'"),
@@ -113,7 +113,8 @@ BAD = [
      "--model: no such file '/no/m.safetensors'"),
     (["compare", "--belief", "none,orakel", "--out", "OUT"], "unknown belief mode 'orakel'"),
     (["compare", "--layouts", "flat,moon", "--out", "OUT"], "unknown layout preset(s) ['moon']"),
-    (["compare", "--seeds", "0", "--out", "OUT"], "argument --seeds: expected a whole number > 0"),
+    (["compare", "--seeds", "0", "--out", "OUT"],
+     "argument --seeds: expected a whole number in [1, 10000], got '0'"),
     (["train-policy", "--belief", "clairvoyant", "--out", "OUT"],
      "--belief must be one of none, uniform, oracle or a saved classifier's path"),
     (["train-policy", "--algo", "dqn", "--out", "OUT"], "argument --algo: invalid choice: 'dqn'"),

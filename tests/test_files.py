@@ -58,16 +58,44 @@ def test_mode_follows_umask(tmp_path, umask, mask):
 
 
 @pytest.mark.parametrize("mask", [0o022, 0o077])
-def test_overwrite_gets_umask_mode(tmp_path, umask, mask):
+def test_overwrite_keeps_the_files_mode(tmp_path, umask, mask):
+    """As an ordinary open() of an existing file: a 0644 file stays 0644 under umask 077, a
+    private 0600 file is not widened under umask 022."""
     umask(mask)
     target = tmp_path / "r.csv"
     target.write_text("old")
-    os.chmod(target, 0o644)
-    write_atomic(target, "new")
-    assert target.read_text() == "new" and _mode(target) == 0o666 & ~mask
-    os.chmod(target, 0o600)  # as files from mkstemp-based writers were left
-    write_atomic(target, b"newer")
-    assert target.read_bytes() == b"newer" and _mode(target) == 0o666 & ~mask
+    for mode in (0o644, 0o600, 0o640):
+        os.chmod(target, mode)
+        write_atomic(target, "new")
+        assert target.read_text() == "new" and _mode(target) == mode
+        with open(target, "w") as f:  # what open() leaves
+            f.write("x")
+        assert _mode(target) == mode
+
+
+@pytest.mark.reliability
+def test_symlink_is_written_through(tmp_path):
+    real = tmp_path / "real.json"
+    real.write_text("{}")
+    os.chmod(real, 0o640)
+    link = tmp_path / "link.json"
+    link.symlink_to(real)
+    write_json(link, {"k": 2})
+    assert link.is_symlink() and json.loads(real.read_text()) == {"k": 2}
+    assert _mode(real) == 0o640 and _leftovers(tmp_path) == []
+
+
+@pytest.mark.reliability
+def test_fsync_before_rename(tmp_path, monkeypatch):
+    from terrain_env.utils import files
+
+    calls: list[str] = []
+    real_fsync, real_replace = os.fsync, os.replace
+    monkeypatch.setattr(files.os, "fsync", lambda fd: (calls.append("fsync"), real_fsync(fd)))
+    monkeypatch.setattr(files.os, "replace",
+                        lambda a, b: (calls.append("replace"), real_replace(a, b)))
+    write_atomic(tmp_path / "f.txt", "x")
+    assert calls[:2] == ["fsync", "replace"]
 
 
 def test_error_removes_temporary_and_keeps_old_file(tmp_path):

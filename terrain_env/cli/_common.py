@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from terrain_env.utils.limits import MAX_SEED
+
 ROBOTS = ("rover", "quadruped")
 SCRIPTED = "scripted"
 ROVER_MODES = ("argmax", "expected", "cautious")
@@ -43,16 +45,22 @@ def add_command(sub: argparse._SubParsersAction, name: str, run: Callable, summa
 
 
 # -- argument types (argparse prints "argument --x: <message>" and exits 2) --------------------
-def _number(text: str, kind: type, low: float, strict: bool) -> Any:
+def _number(text: str, kind: type, low: float, strict: bool, high: float = math.inf) -> Any:
     try:
         value = kind(text)
     except ValueError:
         value = None
-    ok = value is not None and math.isfinite(value) and (value > low if strict else value >= low)
+    ok = value is not None and math.isfinite(value) and value <= high and \
+        (value > low if strict else value >= low)
     if not ok:
         what = "a whole number" if kind is int else "a number"
-        raise argparse.ArgumentTypeError(f"expected {what} {'>' if strict else '>='} {low:g}, "
-                                         f"got {text!r}")
+        if kind is int and math.isfinite(high):
+            span = f"in [{low + 1 if strict else low:g}, {high:g}]"
+        elif math.isfinite(high):
+            span = f"in {'(' if strict else '['}{low:g}, {high:g}]"
+        else:
+            span = f"{'>' if strict else '>='} {low:g}"
+        raise argparse.ArgumentTypeError(f"expected {what} {span}, got {text!r}")
     return value
 
 
@@ -61,11 +69,31 @@ def positive_int(text: str) -> int:
 
 
 def seed_int(text: str) -> int:
-    return _number(text, int, 0, False)
+    return _number(text, int, 0, False, MAX_SEED)
 
 
 def positive_float(text: str) -> float:
     return _number(text, float, 0.0, True)
+
+
+def int_upto(high: int) -> Callable[[str], int]:
+    """An argparse type: a whole number in [1, high]."""
+
+    def parse(text: str) -> int:
+        return _number(text, int, 0, True, high)
+
+    parse.__name__ = f"int_upto_{high}"
+    return parse
+
+
+def float_upto(high: float) -> Callable[[str], float]:
+    """An argparse type: a number in (0, high]."""
+
+    def parse(text: str) -> float:
+        return _number(text, float, 0.0, True, high)
+
+    parse.__name__ = f"float_upto_{high:g}"
+    return parse
 
 
 def fraction(text: str) -> float:
@@ -156,6 +184,29 @@ def require_file(path: str | os.PathLike, option: str) -> None:
     """A missing input file fails before any work, naming the option."""
     if not os.path.isfile(path):
         raise FileNotFoundError(f"{option}: no such file {os.fspath(path)!r}")
+
+
+def add_force(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--force", action="store_true",
+                   help="write over existing files that hold another kind of content, that "
+                        "terrain-env did not write or that are read-only (never over an input "
+                        "of the command)")
+
+
+def check_paths(args: argparse.Namespace, outputs: Sequence[Any],
+                inputs: dict[str, str | os.PathLike | None] | None = None,
+                record_beside: str | os.PathLike | None = None, folder: bool = False) -> None:
+    """Before any work: the outputs (``terrain_env.utils.outputs.Output``) and the run record
+    beside ``record_beside`` (in it when ``folder``) may be written, and none is an input."""
+    from terrain_env.experiments.record import RECORD_KEYS, RECORD_NAME
+    from terrain_env.utils.outputs import Output, check_outputs
+
+    outs = list(outputs)
+    if record_beside is not None:
+        beside = Path(record_beside)
+        record = beside / RECORD_NAME if folder else beside.with_name(beside.name + ".run.json")
+        outs.append(Output(record, "json", "the run record", named=False, keys=RECORD_KEYS))
+    check_outputs(outs, inputs or {}, force=getattr(args, "force", False))
 
 
 def check_controller(controller: str, option: str = "--controller") -> None:

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
-from terrain_env.cli._common import Outcome, add_command, require_file
+from terrain_env.cli._common import Outcome, add_command, add_force, check_paths, require_file
 
 SCRIPT = Path(__file__).resolve().parents[2] / "bench" / "env_step.py"
 
@@ -51,6 +51,7 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
         script().add_arguments(p)
     p.add_argument("--out", default=None,
                    help="also write the table to this Markdown file (default: print only)")
+    add_force(p)
 
 
 class _Tee(io.TextIOBase):
@@ -73,6 +74,12 @@ def run(args: argparse.Namespace) -> Outcome:
                                 f"'terrain-env bench' runs from a source checkout")
     for entry in args.belief:
         require_file(entry.split("=", 1)[1], f"--belief {entry}")
+    if args.out is not None:
+        from terrain_env.utils.outputs import Output
+
+        check_paths(args, [Output(args.out, "text")],
+                    {f"--belief {e}": e.split("=", 1)[1] for e in args.belief},
+                    record_beside=args.out)
     seeds = {"reset": range(args.repeats)}
     if args.out is None:
         script().run(args)

@@ -8,13 +8,16 @@ from pathlib import Path
 from terrain_env.cli._common import (
     Outcome,
     add_command,
+    add_force,
     add_layout,
     add_robot,
     add_seed,
-    positive_float,
+    check_paths,
+    float_upto,
+    int_upto,
     positive_floats,
-    positive_int,
 )
+from terrain_env.utils.limits import MAX_RUN_S, MAX_RUNS
 
 DESCRIPTION = """\
 Drive the robot with its scripted controller over a course, RUNS times per speed, and record
@@ -34,17 +37,23 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     add_robot(p)
     add_layout(p, "sarcevic2023", "course driven")
     p.add_argument("--speeds", type=positive_floats, default="0.5,1.0", metavar="V,V,...",
-                   help="comma-separated commanded speeds (m/s)")
-    p.add_argument("--runs", type=positive_int, default=2, help="runs per speed")
-    p.add_argument("--seconds", type=positive_float, default=30.0, help="length of each run (s)")
+                   help="comma-separated commanded speeds (m/s), up to the robot's top speed "
+                        "(rover 2, quadruped 1.2)")
+    p.add_argument("--runs", type=int_upto(MAX_RUNS), default=2, help="runs per speed")
+    p.add_argument("--seconds", type=float_upto(MAX_RUN_S), default=30.0,
+                   help="length of each run (s); the first 0.5 s settle and are dropped")
     add_seed(p, "seed of the first run (run k uses SEED+k)")
     p.add_argument("--out", required=True, help="dataset file to write (*.h5)")
+    add_force(p)
 
 
 def run(args: argparse.Namespace) -> Outcome:
-    from terrain_env.experiments.collect import collect
+    from terrain_env.experiments.collect import check_collection, collect
+    from terrain_env.utils.outputs import Output
 
+    check_collection(args.robot, args.speeds, args.runs, args.seconds, args.seed)
+    check_paths(args, [Output(args.out, "hdf5")], record_beside=args.out)
     out = Path(collect(args.robot, args.layout, args.speeds, args.runs, args.seconds, args.out,
-                       args.seed))
+                       args.seed, force=args.force))
     runs = len(args.speeds) * args.runs
     return Outcome({"runs": range(args.seed, args.seed + runs)}, [out], out)

@@ -8,13 +8,17 @@ from pathlib import Path
 from terrain_env.cli._common import (
     Outcome,
     add_command,
+    add_force,
     add_layout,
     add_seed,
-    positive_float,
-    positive_int,
+    check_paths,
+    float_upto,
+    int_upto,
     since,
     written_since,
 )
+from terrain_env.robots.rover.constants import MAX_SPEED
+from terrain_env.utils.limits import MAX_RUNS
 
 DESCRIPTION = """\
 Drive the rover at a constant speed over a course and print each material's signature
@@ -33,22 +37,25 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                     DESCRIPTION, EXAMPLES, parents)
     p.add_argument("--out", default="runs/demo", help="output folder")
     add_layout(p, "sarcevic2023", "course of the drive and of the comparison")
-    p.add_argument("--speed", type=positive_float, default=1.0,
-                   help="constant speed of the signature drive (m/s)")
+    p.add_argument("--speed", type=float_upto(MAX_SPEED), default=1.0,
+                   help=f"constant speed of the signature drive (m/s), up to {MAX_SPEED:g}")
     add_seed(p, "seed of the drive, the dataset runs (SEED, SEED+1, ...) and the training")
-    p.add_argument("--seeds", type=positive_int, default=6,
+    p.add_argument("--seeds", type=int_upto(MAX_RUNS), default=6,
                    help="held-out comparison episodes per belief mode")
     p.add_argument("--retrain", action="store_true",
                    help="collect and train anew even if OUT/sarcevic2023 exists")
+    add_force(p)
 
 
 def run(args: argparse.Namespace) -> Outcome:
     from terrain_env.experiments.compare import SEED_OFFSET
-    from terrain_env.experiments.demo import run_demo
+    from terrain_env.experiments.demo import demo_outputs, run_demo
 
+    check_paths(args, demo_outputs(args.out, args.retrain, "--out"), record_beside=args.out,
+                folder=True)
     start = since()
     run_demo(args.out, args.layout, args.speed, args.seed, seeds=args.seeds,
-             retrain=args.retrain)
+             retrain=args.retrain, force=args.force)
     out = Path(args.out)
     return Outcome({"seed": args.seed, "episodes": range(SEED_OFFSET, SEED_OFFSET + args.seeds)},
                    written_since(out, start), out)

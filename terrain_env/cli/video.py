@@ -10,14 +10,17 @@ from terrain_env.cli._common import (
     Outcome,
     add_command,
     add_controller,
+    add_force,
     add_robot,
     add_seed,
     check_controller,
+    check_paths,
+    float_upto,
+    int_upto,
     layout_name,
     layout_presets,
-    positive_float,
-    positive_int,
 )
+from terrain_env.utils.limits import MAX_RUN_S
 
 COURSES = {"rover": "sarcevic2023", "quadruped": "fusion2025"}
 MODULE = "terrain_env.experiments.video"
@@ -51,17 +54,24 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p.add_argument("--belief", default="oracle",
                    help="one belief mode: none, uniform, oracle or classifier:PATH")
     add_seed(p, "episode seed (course order, textures, sensor noise)")
-    p.add_argument("--seconds", type=positive_float, default=10.0,
+    p.add_argument("--seconds", type=float_upto(MAX_RUN_S), default=10.0,
                    help="simulated seconds to render (fewer if the episode ends)")
     p.add_argument("--out", type=mp4_path, default="runs/video.mp4", help="MP4 file to write")
-    p.add_argument("--fps", type=positive_float, default=None,
+    p.add_argument("--fps", type=float_upto(240.0), default=None,
                    help="frames per second (default: one frame per control step, 1/dt)")
-    p.add_argument("--width", type=positive_int, default=640, help="frame width (pixels)")
-    p.add_argument("--height", type=positive_int, default=480, help="frame height (pixels)")
+    p.add_argument("--width", type=int_upto(4096), default=640, help="frame width (pixels)")
+    p.add_argument("--height", type=int_upto(4096), default=480, help="frame height (pixels)")
+    add_force(p)
 
 
 def run(args: argparse.Namespace) -> Outcome:
+    from terrain_env.utils.outputs import Output
+
     check_controller(args.controller)
+    inputs = {"--controller": None if args.controller == "scripted" else args.controller,
+              "--belief": args.belief.split(":", 1)[1]
+              if args.belief.startswith("classifier:") else None}
+    check_paths(args, [Output(args.out, "mp4")], inputs, record_beside=args.out)
     try:
         from terrain_env.experiments.video import render_video
     except ModuleNotFoundError as e:

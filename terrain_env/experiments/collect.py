@@ -10,6 +10,8 @@ shuffled per run so a classifier cannot learn the course order. File format:
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -19,6 +21,8 @@ from tqdm import tqdm
 import terrain_env
 from classifiers.data import write_dataset
 from terrain_env.terrain.layout import PRESETS, TerrainLayout
+from terrain_env.utils.limits import MAX_RUN_S, MAX_RUNS, MAX_SEED
+from terrain_env.utils.outputs import Output, check_outputs
 
 ROBOTS = ("rover", "quadruped")
 MOTIONS = ("forward", "turning", "sideways", "mixed")
@@ -31,6 +35,48 @@ def _layout_for_collection(layout: str | dict) -> TerrainLayout:
     if lay.kind == "stripes":
         lay = TerrainLayout.from_spec({**lay.to_spec(), "shuffle": True})
     return lay
+
+
+def max_speed(robot: str, variant: str | None = None) -> float:
+    """The fastest commanded speed the robot drives (m/s): the rover's full drive, the
+    quadruped gait's top forward speed. A faster one would be clipped, and the dataset would
+    record a speed that was not driven."""
+    if robot == "rover":
+        from terrain_env.robots.rover.model import get_rover
+
+        return float(get_rover(variant or "jackal").max_speed)
+    from terrain_env.robots.quadruped.gait import GAIT_RANGES
+
+    return float(GAIT_RANGES["vx"][1])
+
+
+def _whole(value) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def check_collection(robot: str, speeds: Sequence[float], runs: int, seconds: float, seed: int,
+                     variant: str | None = None) -> list[float]:
+    """The speeds as floats, or a ValueError naming the value out of range and the range."""
+    if robot not in ROBOTS:
+        raise ValueError(f"unknown robot {robot!r}; allowed: {list(ROBOTS)}")
+    top = max_speed(robot, variant)
+    try:
+        values = [float(v) for v in speeds]
+    except (TypeError, ValueError):
+        raise ValueError(f"speeds must be numbers in (0, {top:g}] m/s, got {speeds!r}") from None
+    bad = [v for v in values if not (math.isfinite(v) and 0 < v <= top)]
+    if bad or not values:
+        raise ValueError(f"speeds {bad or speeds!r} are out of range: the {robot} drives "
+                         f"commanded speeds in (0, {top:g}] m/s")
+    if not _whole(runs) or not 1 <= runs <= MAX_RUNS:
+        raise ValueError(f"runs must be a whole number in [1, {MAX_RUNS}], got {runs!r}")
+    if not (isinstance(seconds, numbers.Real) and SETTLE_S < seconds <= MAX_RUN_S):
+        raise ValueError(f"seconds must be in ({SETTLE_S:g}, {MAX_RUN_S:g}]: the first "
+                         f"{SETTLE_S:g} s of each run are dropped while the robot settles, "
+                         f"got {seconds!r}")
+    if not _whole(seed) or not 0 <= seed <= MAX_SEED:
+        raise ValueError(f"seed must be a whole number in [0, {MAX_SEED}], got {seed!r}")
+    return values
 
 
 def _make_env(robot: str, layout: TerrainLayout, variant: str | None = None):
@@ -98,6 +144,9 @@ def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, 
     channels = env.sensor_channels
     rate = env.sensor_rate_hz
     env.close()
+    if not sensors:
+        raise ValueError(f"{robot} run with seed {seed} at {speed} m/s recorded nothing: it "
+                         f"ended ({info['termination']}) within the {SETTLE_S:g} s settle")
     return {
         "sensors": np.concatenate(sensors), "terrain": np.concatenate(terrain),
         "labels": np.concatenate(labels), "command": np.concatenate(command),
@@ -110,20 +159,23 @@ def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, 
 
 def collect(robot: str, layout: str | dict, speeds: Sequence[float], runs: int, seconds: float,
             out: str | Path, seed: int = 0, motions: Sequence[str] = ("forward",),
-            progress: bool = True, variant: str | None = None) -> Path:
+            progress: bool = True, variant: str | None = None, force: bool = False) -> Path:
     """Record ``runs`` runs per (speed, motion) and write them to ``out`` (HDF5).
 
     ``variant`` picks the rover model (``"jackal"`` default, ``"small"``: paper 001's size).
+    ``out`` is checked before the first run (``terrain_env.utils.outputs``; ``force``
+    writes over a file of another kind).
     """
-    if robot not in ROBOTS:
-        raise ValueError(f"unknown robot {robot!r}; allowed: {list(ROBOTS)}")
+    speeds = check_collection(robot, speeds, runs, seconds, seed, variant)
     bad = [m for m in motions if m not in MOTIONS]
-    if bad:
-        raise ValueError(f"unknown motion(s) {bad}; allowed: {list(MOTIONS)}")
-    if runs < 1 or seconds <= 0 or not speeds:
-        raise ValueError(f"need runs >= 1 (got {runs}), seconds > 0 (got {seconds}) and speeds")
+    if bad or not motions:
+        raise ValueError(f"unknown motion(s) {bad or motions!r}; allowed: {list(MOTIONS)}")
+    check_outputs([Output(Path(out), "hdf5", "out")], force=force, hint="force=True")
     lay = _layout_for_collection(layout)
     jobs = [(s, m, r) for s in speeds for m in motions for r in range(runs)]
+    if seed + len(jobs) - 1 > MAX_SEED:
+        raise ValueError(f"seeds {seed}..{seed + len(jobs) - 1} of the {len(jobs)} runs pass "
+                         f"{MAX_SEED}; start lower")
     recs = []
     for k, (speed, motion, _) in enumerate(tqdm(jobs, desc=f"collect {robot}",
                                                 disable=not progress)):
@@ -138,6 +190,5 @@ def collect(robot: str, layout: str | dict, speeds: Sequence[float], runs: int, 
     for r in recs:
         del r["_channels"], r["_rate"]
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     write_dataset(out, recs, meta)
     return out

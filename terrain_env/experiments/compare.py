@@ -33,6 +33,8 @@ from terrain_env.registration import ROBOT_IDS
 from terrain_env.terrain.labels import LABEL_NAMES
 from terrain_env.terrain.layout import PRESETS, TerrainLayout
 from terrain_env.utils.files import write_atomic
+from terrain_env.utils.limits import MAX_PARALLEL, MAX_RUNS, MAX_SEED
+from terrain_env.utils.outputs import Output, check_outputs
 from terrain_env.wrappers.belief import SOURCES, find_belief
 
 ROBOTS = ("rover", "quadruped")
@@ -307,14 +309,40 @@ def _plot(robot: str, controller: str | Callable, rows: list[dict], traces: dict
 
 
 # -- driver ------------------------------------------------------------------------------------
+def _layout_names(layouts: Sequence[str | dict]) -> list[str]:
+    return [lay if isinstance(lay, str) else f"custom{i}" for i, lay in enumerate(layouts)]
+
+
+def compare_paths(out: str | os.PathLike, layouts: Sequence[str | dict],
+                  modes: Sequence[BeliefMode], controller: str | Callable, plots: bool = True,
+                  role: str = "out") -> tuple[list[Output], dict[str, str]]:
+    """What :func:`compare` writes (the folder, then the files with fixed names in it) and
+    the files it reads, for ``terrain_env.utils.outputs.check_outputs``."""
+    out = Path(out)
+    files = [(n, "text") for n in ("episodes.csv", "summary.csv", "summary.md")]
+    if plots:
+        files.append(("returns.png", "png"))
+        for name in _layout_names(layouts):
+            files += [(f"{k}_{name}.png", "png") for k in ("timeline", "trajectory", "speed")]
+            files += [(f"belief_{name}_{m.label}.png", "png") for m in modes]
+    outputs = [Output(out, "folder", role)] + \
+        [Output(out / n, kind, f"written by compare in {role}", named=False) for n, kind in files]
+    inputs = {f"belief {m.label}": m.source for m in modes if m.is_classifier}
+    if isinstance(controller, str) and controller != "scripted":
+        inputs["controller"] = controller
+    return outputs, inputs
+
+
 def compare(robot: str, controller: str | Callable, beliefs: str | Sequence[str],
             layouts: Sequence[str | dict],
             seeds: int, out: str | os.PathLike, seed_offset: int = SEED_OFFSET,
             stripe_length_m: float | None = None, window_s: float | None = None,
             hop_s: float | None = None, smoothing: float = 0.0, rover_mode: str = "argmax",
             workers: int = 1, plots: bool = True, progress: bool = True,
-            max_steps: int | None = None) -> list[dict]:
-    """Run the comparison, write the files, return the summary rows.
+            max_steps: int | None = None, force: bool = False) -> list[dict]:
+    """Run the comparison, write the files, return the summary rows. ``out`` is checked
+    before the first episode (``terrain_env.utils.outputs``; ``force`` writes over files of
+    another kind).
 
     ``controller``: ``"scripted"`` (the robot's scheduler), a path to an SB3 ``model.zip``, or
     a Python factory called once per episode with the wrapped env, returning an object with
@@ -326,11 +354,16 @@ def compare(robot: str, controller: str | Callable, beliefs: str | Sequence[str]
     if not callable(controller) and controller != "scripted" and not os.path.isfile(controller):
         raise ValueError(f"controller must be 'scripted', a path to an SB3 model or a factory "
                          f"env -> object with act(obs, info), got {controller!r} (no such file)")
-    if seeds < 1:
-        raise ValueError(f"seeds must be >= 1, got {seeds!r}")
+    if not 1 <= seeds <= MAX_RUNS or not 1 <= workers <= MAX_PARALLEL:
+        raise ValueError(f"seeds must be in [1, {MAX_RUNS}] and workers in [1, {MAX_PARALLEL}], "
+                         f"got {seeds!r}, {workers!r}")
+    if not 0 <= seed_offset <= MAX_SEED - seeds + 1:
+        raise ValueError(f"episode seeds {seed_offset}..{seed_offset + seeds - 1} must lie in "
+                         f"[0, {MAX_SEED}]")
     modes = parse_beliefs(beliefs, window_s, hop_s, smoothing)
-    specs = {(lay if isinstance(lay, str) else f"custom{i}"): held_out_layout(lay, stripe_length_m)
-             for i, lay in enumerate(layouts)}
+    check_outputs(*compare_paths(out, layouts, modes, controller, plots), force, "force=True")
+    specs = {name: held_out_layout(lay, stripe_length_m)
+             for name, lay in zip(_layout_names(layouts), layouts, strict=True)}
     okw = _oracle_classes(modes)
     jobs = [(robot, name, spec, m, controller, seed_offset + s, okw, rover_mode, s == 0,
              max_steps)
@@ -345,8 +378,7 @@ def compare(robot: str, controller: str | Callable, beliefs: str | Sequence[str]
     else:
         rows = [_job(j) for j in tqdm(jobs, desc="compare", disable=not progress)]
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.mkdir(exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     traces = {}
     for r in rows:
         t = r.pop("_trace", None)

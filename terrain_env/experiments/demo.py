@@ -21,6 +21,7 @@ import numpy as np
 from terrain_env.envs.rover import RoverEnv
 from terrain_env.experiments.signatures import high_pass_rms, wheel_penetration
 from terrain_env.utils.files import save_figure, write_atomic
+from terrain_env.utils.outputs import Output
 
 
 def drive(layout: str = "sarcevic2023", speed: float = 1.0, seed: int = 0) -> dict:
@@ -121,15 +122,36 @@ def run_signatures(out_dir: str | Path = "runs/demo", layout: str = "sarcevic202
     return rows
 
 
+def demo_outputs(out_dir: str | Path, retrain: bool = False, role: str = "out") -> list[Output]:
+    """The folder and the files :func:`run_demo` writes at its top level (the dataset and
+    model only when they are made anew)."""
+    out = Path(out_dir)
+    where = f"written by the demo in {role}"
+    files = [("signatures.csv", "text"), ("imu_trace.png", "png"), ("compare", "folder")]
+    if retrain or not (out / "sarcevic2023").exists():
+        files += [("data.h5", "hdf5"), ("sarcevic2023", "safetensors")]
+    outs = [Output(out, "folder", role)]
+    outs += [Output(out / n, kind, where, named=False) for n, kind in files]
+    if retrain or not (out / "sarcevic2023").exists():
+        from terrain_env.experiments.train_classifier import train_outputs
+
+        outs.append(train_outputs(out / "sarcevic2023")[1])
+    return outs
+
+
 def run_demo(out_dir: str | Path = "runs/demo", layout: str = "sarcevic2023",
-             speed: float = 1.0, seed: int = 0, seeds: int = 6, retrain: bool = False) -> dict:
-    """The whole demo; returns the signature rows and the comparison summary."""
+             speed: float = 1.0, seed: int = 0, seeds: int = 6, retrain: bool = False,
+             force: bool = False) -> dict:
+    """The whole demo; returns the signature rows and the comparison summary. Its outputs are
+    checked before the first drive (``force``: as in ``terrain_env.utils.outputs``)."""
     import time
 
     from terrain_env.experiments.collect import collect
     from terrain_env.experiments.compare import compare, markdown
     from terrain_env.experiments.train_classifier import train
+    from terrain_env.utils.outputs import check_outputs
 
+    check_outputs(demo_outputs(out_dir, retrain), force=force, hint="force=True")
     t0 = time.perf_counter()
     out = Path(out_dir)
     rows = run_signatures(out, layout, speed, seed)
@@ -137,18 +159,18 @@ def run_demo(out_dir: str | Path = "runs/demo", layout: str = "sarcevic2023",
     if retrain or not model.exists():
         data = out / "data.h5"
         print(f"\ncollecting a rover dataset on '{layout}' -> {data}")
-        collect("rover", layout, [0.6, 1.0, 1.4], 2, 40.0, data, seed=seed)
+        collect("rover", layout, [0.6, 1.0, 1.4], 2, 40.0, data, seed=seed, force=force)
         # 0.5 s windows: in the loop a shorter decision delay closes more of the blind-to-oracle
         # gap than the paper's 1.28 s (docs/results/2026-12-13-belief-rover.md)
         print("training sarcevic2023 (acc + gyro + mag, 0.5 s windows at 400 Hz)")
         rep = train("sarcevic2023", data, model, window_s=0.5, hop_s=0.1,
-                    params={"hidden_sizes": (10, 20), "restarts": 2}, seed=seed)
+                    params={"hidden_sizes": (10, 20), "restarts": 2}, seed=seed, force=force)
         print(f"held-out-run accuracy {rep['accuracy']:.3f}; model saved to {model}")
     else:
         print(f"\nreusing the trained classifier {model} (pass --retrain to train anew)")
     print(f"\ncomparing belief modes on held-out '{layout}' layouts ({seeds} seeds)")
     summary = compare("rover", "scripted", f"none,classifier:{model},oracle", [layout], seeds,
-                      out / "compare")
+                      out / "compare", force=force)
     print(markdown(summary))
     print(f"wrote {out / 'compare'} (episodes.csv, summary.md, plots); "
           f"demo took {time.perf_counter() - t0:.0f} s")

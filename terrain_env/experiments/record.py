@@ -24,6 +24,8 @@ from typing import Any
 from terrain_env.utils.files import json_default, write_atomic
 
 RECORD_NAME = "run.json"
+#: keys every run record holds (how a later run knows it may replace one)
+RECORD_KEYS = ("command_line", "arguments", "outputs", "versions")
 PACKAGES = ("terrain-gym", "numpy", "mujoco", "gymnasium", "torch", "stable-baselines3",
             "scikit-learn")
 

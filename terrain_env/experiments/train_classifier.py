@@ -7,6 +7,8 @@ saved model on another dataset (e.g. runs collected with other seeds), all runs 
 
 from __future__ import annotations
 
+import math
+import numbers
 import os
 from pathlib import Path
 
@@ -16,27 +18,66 @@ from classifiers import io
 from classifiers.data import load_dataset, make_windows
 from classifiers.evaluate import latency_per_window, metrics, train_on_dataset
 from terrain_env.utils.files import write_json
+from terrain_env.utils.limits import MAX_RATE_HZ, MAX_WINDOW_S
+from terrain_env.utils.outputs import Output, check_outputs
+
+#: keys of every report :func:`train` writes (how a later run knows it may replace one)
+REPORT_KEYS = ("method", "accuracy", "model", "dataset")
+
+
+def report_path(out: str | os.PathLike, report: str | os.PathLike | None = None) -> Path:
+    """Where :func:`train` writes its report: ``report``, or ``out`` with the suffix .json."""
+    return Path(report) if report is not None else Path(out).with_suffix(".json")
+
+
+def train_outputs(out: str | os.PathLike, report: str | os.PathLike | None = None,
+                  roles: tuple[str, str] = ("out", "report")) -> list[Output]:
+    """The files :func:`train` writes; a default report is not named by the user, so an
+    existing file there is only replaced if it is an earlier report."""
+    rep = Output(report_path(out, report), "json", roles[1]) if report is not None else \
+        Output(report_path(out), "json", f"the default report of {roles[0]}", named=False,
+               keys=REPORT_KEYS)
+    return [Output(Path(out), "safetensors", roles[0]), rep]
+
+
+def _check_span(name: str, value: float | None, top: float) -> None:
+    if value is not None and not (isinstance(value, numbers.Real) and math.isfinite(value)
+                                  and 0 < value <= top):
+        raise ValueError(f"{name} must be in (0, {top:g}], got {value!r}")
 
 
 def train(method: str, dataset: str | os.PathLike, out: str | os.PathLike, window_s: float = 1.0,
           hop_s: float = 0.05, params: dict | None = None, rate_hz: float | None = None,
-          test_size: float = 0.25, seed: int = 0, report: str | os.PathLike | None = None) -> dict:
-    """Fit ``method`` on ``dataset``, save it to ``out``; report next to it (``*.json``)."""
-    if window_s <= 0 or hop_s <= 0:
+          test_size: float = 0.25, seed: int = 0, report: str | os.PathLike | None = None,
+          force: bool = False) -> dict:
+    """Fit ``method`` on ``dataset``, save it to ``out``; report next to it (``*.json``).
+
+    The outputs are checked before the fit (``terrain_env.utils.outputs``): neither may be the
+    dataset, and ``force`` writes over files of another kind or a foreign default report.
+    """
+    _check_span("window_s", window_s, MAX_WINDOW_S)
+    _check_span("hop_s", hop_s, MAX_WINDOW_S)
+    _check_span("rate_hz", rate_hz, MAX_RATE_HZ)
+    if window_s is None or hop_s is None:
         raise ValueError(f"window_s and hop_s must be > 0, got {window_s!r}, {hop_s!r}")
+    check_outputs(train_outputs(out, report), {"dataset": dataset}, force, "force=True")
     clf, rep = train_on_dataset(method, dataset, window_s, params, hop_s=hop_s, rate_hz=rate_hz,
                                 test_size=test_size, random_state=seed)
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     io.save(clf, out)
     rep.update(dataset=str(dataset), model=str(out), params=params or {}, seed=seed)
-    write_json(report or out.with_suffix(".json"), rep)
+    write_json(report_path(out, report), rep)
     return rep
 
 
 def evaluate(model: str | os.PathLike, dataset: str | os.PathLike, hop_s: float = 0.05,
-             out: str | os.PathLike | None = None) -> dict:
-    """Score a saved model on every run of ``dataset`` (accuracy, per class, confusion, ECE)."""
+             out: str | os.PathLike | None = None, force: bool = False) -> dict:
+    """Score a saved model on every run of ``dataset`` (accuracy, per class, confusion, ECE);
+    ``out`` (JSON) is checked first: never the model or the dataset."""
+    _check_span("hop_s", hop_s, MAX_WINDOW_S)
+    if out is not None:
+        check_outputs([Output(Path(out), "json", "out")], {"model": model, "dataset": dataset},
+                      force, "force=True")
     clf = io.load(model)
     data = load_dataset(dataset)
     window_s = clf.window_samples_ / float(clf.sample_rate_hz)

@@ -3,9 +3,12 @@
 A file is written to a temporary name beside the target, flushed to disk and renamed over it,
 so an interrupted run never leaves half a file where a good one was. The temporary file is
 ``.NAME.PID-XXXXXXXX.tmp`` (the PID of the writer); a later write to the same target removes
-the ones whose writer is no longer running. The result gets the mode a newly created file
-gets from ``open()`` (``0o666 & ~umask``), not ``mkstemp``'s 0600, so results stay readable
-by whoever the umask allows. Imports neither MuJoCo nor gymnasium.
+the ones whose writer is no longer running. The result gets the mode an ordinary ``open()``
+would leave: a new file ``0o666 & ~umask`` (not ``mkstemp``'s 0600, so results stay readable
+by whoever the umask allows), a file written over keeps its permission bits (a private 0600
+file stays private, a shared 0644 one stays shared whatever the umask). A symlink is written
+through, as ``open()`` does: its target is replaced and the link stays. Where a path may be
+written at all is :mod:`terrain_env.utils.outputs`' job. Imports neither MuJoCo nor gymnasium.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import enum
 import json
 import os
 import re
+import stat
 import tempfile
 import threading
 from collections.abc import Iterator
@@ -95,8 +99,14 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     path = Path(path)
     if path.name in ("", ".", ".."):
         raise ValueError(f"atomic_path needs a file path, got {os.fspath(path)!r}")
+    if path.is_symlink():  # write through the link, as open() does
+        path = Path(os.path.realpath(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     _remove_stale(path)
+    try:
+        mode = stat.S_IMODE(os.stat(path).st_mode) & 0o777  # written over: keep its bits
+    except FileNotFoundError:
+        mode = 0o666 & ~current_umask()
     fd, name = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}-",
                                 suffix=".tmp" + (suffix or ""), dir=path.parent)
     os.close(fd)
@@ -105,7 +115,7 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
         yield tmp
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
-        os.chmod(tmp, 0o666 & ~current_umask())
+        os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
         try:

@@ -16,13 +16,19 @@ MODES = ("full", "quick", "tiny")
 
 
 def reproduce(name: str, mode: str = "full", seed: int = 0, out: str | Path | None = None,
-              verbose: bool = True):
-    """Run one reproduction; returns its :class:`~.common.Report` (also written to ``out``)."""
+              verbose: bool = True, force: bool = False):
+    """Run one reproduction; returns its :class:`~.common.Report` (also written to ``out``,
+    which is checked first: ``terrain_env.utils.outputs``, ``force`` as there)."""
+    from terrain_env.utils.outputs import Output, check_outputs
+
     if name not in PAPERS:
         raise ValueError(f"unknown paper {name!r}; allowed: {list(PAPERS)}")
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; allowed: {list(MODES)}")
     out = Path(out) if out is not None else Path("runs/reproduce") / name
+    check_outputs([Output(out, "folder", "out"),
+                   Output(out / "report.md", "text", "the report", named=False)],
+                  force=force, hint="force=True")
     mod = importlib.import_module(f"terrain_env.experiments.reproduce.{name}")
     log = print if verbose else (lambda *_a, **_k: None)
     rep = mod.run(out, seed=seed, mode=mode, log=log)
