@@ -130,7 +130,11 @@ class TerrainEnv(gym.Env):
         self._renderer = None
         self._arena_key: tuple | None = None
         # A first build defines the spaces; reset() rebuilds when the realised layout changes.
-        self._build(self.layout.sample(np.random.default_rng(0)), np.random.default_rng(0))
+        # With a texture_seed its textures are the ones reset() would build for that layout,
+        # so an episode does not depend on whether its layout matched this first one.
+        first = self.layout.sample(np.random.default_rng(0))
+        self._build(first, np.random.default_rng(0) if self.texture_seed is None
+                    else self._texture_rng(first))
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / self._dt,
                          "render_modes": [m for m in RENDER_MODES
                                           if m != "human" or has_display()]}
@@ -192,14 +196,18 @@ class TerrainEnv(gym.Env):
             self._renderer = None
         self._bind()
 
+    def _texture_rng(self, tilemap: TileMap) -> np.random.Generator:
+        """Texture generator of a fixed ``texture_seed``: one texture per realised layout."""
+        return np.random.default_rng(zlib.crc32(repr(tilemap.key()).encode())
+                                     ^ int(self.texture_seed))
+
     def _reset_arena(self) -> None:
         tilemap = self.layout.sample(self.np_random)
         if self.texture_seed is None:
             tex_rng = np.random.default_rng(self.np_random.integers(2**63))
             self._build(tilemap, tex_rng)
         elif tilemap.key() != self._arena_key:
-            seed = zlib.crc32(repr(tilemap.key()).encode()) ^ int(self.texture_seed)
-            self._build(tilemap, np.random.default_rng(seed))
+            self._build(tilemap, self._texture_rng(tilemap))
         mujoco.mj_resetData(self.model, self.data)
         self._n_bad = 0
 

@@ -36,7 +36,12 @@ def env_docstring(*, summary: str, action_modes: dict[str, tuple[int, str]], act
         _para(f"Terminated when ``info['termination']`` is one of {ends}, or "
               '`"physics_error"` when the simulation blew up (the observation is then zeros and '
               "only the failure term is paid). Truncated after the task's `time_limit_s` "
-              "seconds of simulated time, at any `frame_skip`."),
+              "seconds of simulated time, at any `frame_skip`. `step()` before the first "
+              "`reset()` raises `gymnasium.error.ResetNeeded`. Stepping on after "
+              "`terminated` without a reset is undefined: the env warns once per episode and "
+              "keeps simulating (the failure penalty may be paid again). A pickled or "
+              "deep-copied env is rebuilt from its constructor arguments (as with Gymnasium's "
+              "`EzPickle`) and starts afresh at its next `reset()`."),
         "## Info", _para(info),
         "## Arguments", _para(arguments),
         "## Version History", _para(versions),

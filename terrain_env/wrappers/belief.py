@@ -23,6 +23,11 @@ the belief came from ended; 0 for the oracle, inf before the first window) and
 ``belief_correct`` (argmax names the true material; multi-label: mean accuracy over the
 unmasked labels; None when there is no truth or no belief yet). Errors about the source are
 raised here, at construction, never mid-episode.
+
+Pickling and ``copy.deepcopy`` rebuild the wrapper from its arguments around the copied env
+(the online classifier's buffers are not copied; a path source is kept as the loaded
+classifier, so the copy does not read the file again): like the env, a copy starts afresh at
+its next ``reset``.
 """
 
 from __future__ import annotations
@@ -72,6 +77,8 @@ class TerrainBelief(gym.Wrapper):
                  window_s: float | None = None, hop_s: float | None = None,
                  smoothing: float = 0.0, torch_threads: int | None = 1):
         super().__init__(env)
+        self._args = {"source": source, "classes": classes, "window_s": window_s,
+                      "hop_s": hop_s, "smoothing": smoothing, "torch_threads": torch_threads}
         base = env.unwrapped
         self.rate_hz = float(base.sensor_rate_hz)
         self.env_channels = tuple(base.sensor_channels)
@@ -92,6 +99,13 @@ class TerrainBelief(gym.Wrapper):
         self.belief = self._uniform.copy()
         self.belief_age_s = float("inf")
         self._has_belief = False
+
+    # -- pickling: rebuilt from the arguments (see the module docstring) --------------------
+    def __getstate__(self) -> dict:
+        return {"env": self.env, "args": self._args}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(TerrainBelief(state["env"], **state["args"]).__dict__)
 
     # -- construction ------------------------------------------------------------------------
     def _resolve(self, source, classes, window_s, hop_s, torch_threads) -> str:
@@ -118,7 +132,7 @@ class TerrainBelief(gym.Wrapper):
                                  f"and no model file at that path")
             from classifiers import io
 
-            source = io.load(path)
+            source = self._args["source"] = io.load(path)  # a copy rebuilds from the object
         if isinstance(source, WindowClassifier):
             smooth, self.smoothing = self.smoothing, 0.0  # the online classifier smooths
             # hop_s None: the classifier's default_hop_s (its paper's stride; 0.05 s by default)
