@@ -18,6 +18,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 
+from classifiers.features.motor import MOTOR_CHANNELS, ChannelPlan, derivable, resolve_motor
 from terrain_env.terrain.labels import LABEL_NAMES  # owned by the materials; no simulator
 
 
@@ -42,7 +43,10 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
     Subclasses store constructor arguments unchanged (scikit-learn convention) and implement
     ``_fit(X, y_idx)`` and ``_predict_proba(X)`` on already-validated, channel-selected windows
     (``y_idx`` are integer class indices into ``classes_``). ``required_channels`` says which
-    columns the method reads, given the names of the columns it was offered.
+    columns the method reads, given the names of the columns it was offered (and the derived
+    motor channels those allow). A method with a ``motor_channels`` parameter also reads those
+    motor channels (:mod:`classifiers.features.motor`), appended last: ``used_channels_`` are
+    the method's inputs, ``stream_channels_`` the stream columns they are made from.
 
     ``default_hop_s`` is the time between windows that the method's paper uses online (its
     window stride): ``OnlineClassifier`` and ``TerrainBelief`` take it when no ``hop_s`` is
@@ -150,10 +154,16 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
                 f"X has {X.shape[2]} channels but `channels` names {len(names)}: {names}"
             )
         if fitting:
-            used = self.required_channels(names)
+            used = self.required_channels(names + derivable(names))
+            motor = resolve_motor(getattr(self, "motor_channels", None), names,
+                                  type(self).__name__)
+            used += [c for c in motor if c not in used]
+            plan = ChannelPlan(names, used)
             self.used_channels_ = tuple(used)
-            self.channel_index_ = np.array([names.index(c) for c in used], dtype=np.int64)
+            self.stream_channels_ = plan.stream
+            self.channel_index_ = plan.stream_index
             self.window_samples_ = int(X.shape[1])
+            self._channel_plan = plan
         else:
             if not hasattr(self, "window_samples_"):
                 raise ValueError(f"{type(self).__name__} is not fitted: call fit(X, y) first")
@@ -164,7 +174,19 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
                 )
         if not np.all(np.isfinite(X)):
             raise ValueError("X contains NaN or infinite values")
-        return X[:, :, self.channel_index_]
+        return self.channel_plan().apply(X[:, :, self.channel_index_])
+
+    def channel_plan(self) -> ChannelPlan:
+        """How the ``stream_channels_`` columns become the ``used_channels_`` inputs."""
+        plan = getattr(self, "_channel_plan", None)
+        if plan is None:  # loaded, or fitted before stream_channels_ existed
+            stream = tuple(getattr(self, "stream_channels_", self.used_channels_))
+            plan = self._channel_plan = ChannelPlan(stream, self.used_channels_)
+        return plan
+
+    def motor_mask(self) -> np.ndarray:
+        """Boolean over ``used_channels_``: which inputs are motor channels."""
+        return np.array([c in MOTOR_CHANNELS for c in self.used_channels_], dtype=bool)
 
 
 def _to_json(value, where: str):
@@ -200,6 +222,16 @@ def _from_json(value):
     if isinstance(value, list):
         return [_from_json(v) for v in value]
     return value
+
+
+def evenly_spaced(n: int, max_n: int | None) -> np.ndarray:
+    """Indices of at most ``max_n`` of ``n`` items, evenly spaced (None: all): a cheaper training
+    set of overlapping windows, which are near copies of their neighbours."""
+    if max_n is None or n <= int(max_n):
+        return np.arange(n)
+    if int(max_n) < 1:
+        raise ValueError(f"max_train_windows must be None or >= 1, got {max_n!r}")
+    return np.linspace(0, n - 1, int(max_n)).round().astype(np.int64)
 
 
 def require(channels: Sequence[str], wanted: Sequence[str], method: str) -> list[str]:

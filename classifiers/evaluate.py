@@ -17,15 +17,20 @@ import numpy as np
 import classifiers
 from classifiers import borealtc
 from classifiers.data import group_split, load_dataset, make_windows
+from classifiers.features.motor import MOTOR_CHANNELS
 
-# parameters used on BorealTC (100 Hz, 1.7 s windows): chosen for speed on 2 CPU cores
+# parameters used on BorealTC (100 Hz, 1.7 s windows): chosen for speed on 2 CPU cores, never on
+# test folds. The torch methods train on 6000 evenly spaced windows (about one every 0.5 s).
 BOREALTC_METHODS: dict[str, dict] = {
     "bai2019": {"n_fft": 170, "epochs": 30},
     "sarcevic2023": {"hidden_sizes": (10, 20, 40), "restarts": 2, "max_epochs": 100},
     "svm-fft": {"max_train_windows": 12000},
     "rf-tdf": {},
     "tdf-svm": {"max_train_windows": 12000},
+    "cnn1d": {"epochs": 15, "max_train_windows": 6000, "n_threads": 1},
+    "tcn": {"epochs": 20, "max_train_windows": 6000, "n_threads": 1},
 }
+CHANNEL_SETS = ("imu", "imu+motor")
 
 
 def metrics(y_true: np.ndarray, proba: np.ndarray, classes: Sequence[str],
@@ -72,39 +77,111 @@ def latency_per_window(clf, X: np.ndarray, repeats: int = 20) -> float:
     return float(np.median(times))
 
 
+def _method_params(name: str, params: dict, channels: str) -> dict:
+    """``params`` plus ``motor_channels`` for ``imu+motor`` (ValueError if the method has none)."""
+    if channels not in CHANNEL_SETS:
+        raise ValueError(f"channels must be one of {CHANNEL_SETS}, got {channels!r}")
+    params = dict(params)
+    if channels == "imu+motor" and "motor_channels" not in params:
+        if "motor_channels" not in classifiers.get_class(name)._get_param_names():
+            raise ValueError(f"{name} has no motor_channels parameter; use channels='imu'")
+        params["motor_channels"] = MOTOR_CHANNELS
+    return params
+
+
+def inner_split(y: np.ndarray, groups: np.ndarray, n_splits: int = 4,
+                random_state: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Boolean (train, validation) masks over windows: one fold of a class-stratified split of
+    the ``groups`` (runs, or blocks), to choose hyper-parameters inside a training fold."""
+    units, first = np.unique(groups, return_index=True)
+    tr_units, va_units = next(borealtc._stratified_run_folds(np.asarray(y)[first], n_splits,
+                                                             random_state))
+    return np.isin(groups, units[tr_units]), np.isin(groups, units[va_units])
+
+
+def _tune(name: str, base: dict, grid: dict[str, list], Xtr, ytr, gtr, rate, channels,
+          random_state: int, inner_seed: int) -> tuple[dict, dict]:
+    """The grid point with the best validation accuracy on an inner split of the training fold
+    (ties: the first), and every point's score."""
+    tr, va = inner_split(ytr, gtr, random_state=inner_seed)
+    keys = list(grid)
+    best, best_acc, scores = dict(base), -1.0, {}
+    for values in np.array(np.meshgrid(*[np.arange(len(grid[k])) for k in keys],
+                                       indexing="ij")).reshape(len(keys), -1).T:
+        point = {k: grid[k][i] for k, i in zip(keys, values, strict=True)}
+        clf = classifiers.make(name, sample_rate_hz=rate, channels=channels,
+                               random_state=random_state, **{**base, **point})
+        clf.fit(Xtr[tr], ytr[tr])
+        acc = float(np.mean(clf.predict(Xtr[va]) == ytr[va]))
+        scores[repr(point)] = acc
+        if acc > best_acc:
+            best, best_acc = {**base, **point}, acc
+    return best, scores
+
+
 def evaluate_borealtc(root, methods: Sequence[str] | dict[str, dict] | None = None,
-                      protocol: str = "run", window_s: float = borealtc.PAPER_WINDOW_S,
+                      protocol: str = "run", channels: str = "imu",
+                      classes: Sequence[str] | None = None,
+                      window_s: float = borealtc.PAPER_WINDOW_S,
                       hop_s: float = borealtc.PAPER_HOP_S, n_splits: int = 5,
                       max_runs_per_class: int | None = None, max_folds: int | None = None,
-                      random_state: int = 0, verbose: bool = False) -> list[dict]:
-    """One row per method: mean and std over folds of accuracy, macro F1 and ECE, plus timing."""
+                      random_state: int = 0, fold_seed: int = 21, missing: str = "skip",
+                      tune: dict[str, dict[str, list]] | None = None, inner_seed: int = 1,
+                      verbose: bool = False) -> list[dict]:
+    """One row per method: mean and std over folds of accuracy, macro F1 and ECE, plus timing.
+
+    ``root``: any dataset in BorealTC's layout (:func:`classifiers.borealtc.load_borealtc`;
+    ``missing="skip"`` skips incomplete runs with a warning). ``channels``: ``"imu"`` or
+    ``"imu+motor"`` (the motor stream held on the IMU clock; every method gets
+    ``motor_channels=MOTOR_CHANNELS``). ``tune``: per method, a grid ``{param: [values]}``
+    searched in each fold on an inner split (:func:`inner_split`, seed ``inner_seed``) of its
+    training runs (run protocol) or blocks (block protocol) - never on the test fold; the chosen
+    point is refitted on the whole training fold (``row["chosen"]``). Models are seeded with
+    ``random_state``, folds with ``fold_seed``.
+    """
     if methods is None:
         methods = BOREALTC_METHODS
     if not isinstance(methods, dict):
         methods = {m: BOREALTC_METHODS.get(m, {}) for m in methods}
-    data = borealtc.load_borealtc(root, max_runs_per_class)
-    splits = list(borealtc.folds(data, protocol, window_s, hop_s, n_splits))[:max_folds]
+    methods = {m: _method_params(m, p, channels) for m, p in methods.items()}
+    data = borealtc.load_borealtc(root, classes, with_motor=channels == "imu+motor",
+                                  missing=missing, max_runs_per_class=max_runs_per_class)
+    group_by = "run" if protocol == "run" else "block"
+    splits = list(borealtc.folds(data, protocol, window_s, hop_s, n_splits, fold_seed,
+                                 return_groups=group_by))[:max_folds]
     rows = []
     for name, params in methods.items():
-        scores, fit_s, lat = [], 0.0, []
-        for Xtr, ytr, Xte, yte in splits:
-            clf = classifiers.make(name, sample_rate_hz=data.sample_rate_hz,
-                                   channels=data.channels, random_state=random_state, **params)
+        scores, fit_s, lat, chosen = [], 0.0, [], []
+        for Xtr, ytr, Xte, yte, gtr, _ in splits:
             t0 = time.perf_counter()
+            if tune and name in tune:
+                fold_params, grid_scores = _tune(name, params, tune[name], Xtr, ytr, gtr,
+                                                 data.sample_rate_hz, data.channels,
+                                                 random_state, inner_seed)
+                chosen.append({"params": {k: fold_params[k] for k in tune[name]},
+                               "inner_accuracy": grid_scores})
+            else:
+                fold_params = params
+            clf = classifiers.make(name, sample_rate_hz=data.sample_rate_hz,
+                                   channels=data.channels, random_state=random_state,
+                                   **fold_params)
             clf.fit(Xtr, ytr)
             fit_s += time.perf_counter() - t0
             scores.append(metrics(yte, clf.predict_proba(Xte), [str(c) for c in clf.classes_]))
             lat.append(latency_per_window(clf, Xte))
             if verbose:
-                print(f"  {name} {protocol} fold {len(scores)}: {scores[-1]['accuracy']:.4f}",
-                      flush=True)
+                print(f"  {name} {protocol} {channels} fold {len(scores)}: "
+                      f"{scores[-1]['accuracy']:.4f}", flush=True)
         acc = np.array([s["accuracy"] for s in scores])
-        rows.append({"method": name, "protocol": protocol, "params": params,
-                     "accuracy": float(acc.mean()), "accuracy_std": float(acc.std()),
+        rows.append({"method": name, "protocol": protocol, "channels": channels,
+                     "params": params, "accuracy": float(acc.mean()),
+                     "accuracy_std": float(acc.std()), "fold_accuracy": acc.tolist(),
                      "macro_f1": float(np.mean([s["macro_f1"] for s in scores])),
                      "ece": float(np.mean([s["ece"] for s in scores])),
                      "fit_s": fit_s / len(scores), "latency_ms": 1e3 * float(np.median(lat)),
-                     "folds": len(scores)})
+                     "folds": len(scores), "random_state": random_state,
+                     "fold_seed": fold_seed, "chosen": chosen or None,
+                     "classes": list(data.classes), "skipped": data.meta["skipped"]})
     return rows
 
 
@@ -139,14 +216,19 @@ def train_on_dataset(name: str, dataset_path, window_s: float, params: dict | No
     return clf, report
 
 
-def format_table(rows: list[dict]) -> str:
-    """Markdown table of :func:`evaluate_borealtc` rows."""
-    lines = ["| method | protocol | accuracy % (std) | macro F1 | ECE | fit s/fold | ms/window |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+def format_table(rows: list[dict], paper: bool = True) -> str:
+    """Markdown table of :func:`evaluate_borealtc` rows; ``paper`` adds the dataset paper's
+    block-protocol figures (``borealtc.PAPER_RESULTS``) beside them."""
+    lines = ["| method | protocol | channels | accuracy % (std) | macro F1 | ECE | fit s/fold | "
+             "ms/window |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
-        lines.append(f"| {r['method']} | {r['protocol']} | {100 * r['accuracy']:.2f} "
-                     f"({100 * r['accuracy_std']:.2f}) | {r['macro_f1']:.3f} | {r['ece']:.3f} | "
-                     f"{r['fit_s']:.1f} | {r['latency_ms']:.2f} |")
+        lines.append(f"| {r['method']} | {r['protocol']} | {r.get('channels', 'imu')} | "
+                     f"{100 * r['accuracy']:.2f} ({100 * r['accuracy_std']:.2f}) | "
+                     f"{r['macro_f1']:.3f} | {r['ece']:.3f} | {r['fit_s']:.1f} | "
+                     f"{r['latency_ms']:.2f} |")
+    if paper:
+        lines += [f"| *{name}* | block | imu+motor | *{acc:.2f}* | | | | |"
+                  for name, acc in borealtc.PAPER_RESULTS.items()]
     return "\n".join(lines)
 
 
@@ -154,14 +236,16 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description="Evaluate classifiers on BorealTC")
     ap.add_argument("--borealtc", default=str(borealtc.default_root()))
     ap.add_argument("--protocol", nargs="+", default=list(borealtc.PROTOCOLS))
+    ap.add_argument("--channels", nargs="+", default=list(CHANNEL_SETS))
     ap.add_argument("--methods", nargs="+", default=list(BOREALTC_METHODS))
     ap.add_argument("--max-folds", type=int, default=None)
     args = ap.parse_args(argv)
     rows = []
     for p in args.protocol:
-        rows += evaluate_borealtc(args.borealtc, args.methods, p, max_folds=args.max_folds,
-                                  verbose=True)
-        print(format_table(rows), flush=True)
+        for ch in args.channels:
+            rows += evaluate_borealtc(args.borealtc, args.methods, p, ch,
+                                      max_folds=args.max_folds, verbose=True)
+            print(format_table(rows), flush=True)
 
 
 if __name__ == "__main__":

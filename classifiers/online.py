@@ -16,6 +16,7 @@ from numba import njit
 from scipy.signal import firwin
 
 from classifiers.base import WindowClassifier
+from classifiers.features.motor import ChannelPlan
 
 
 class StreamResampler:
@@ -130,7 +131,10 @@ class OnlineClassifier:
         self.smoothing = float(smoothing)
         self.channels = tuple(stream_channels)
         self.sample_rate_hz = float(stream_rate_hz)
-        needed = list(window_clf.used_channels_)
+        # stream columns read (derived motor channels are made from them after resampling)
+        needed = list(getattr(window_clf, "stream_channels_", window_clf.used_channels_))
+        plan = getattr(window_clf, "channel_plan", None)
+        self._plan = plan() if plan is not None else ChannelPlan(needed, needed)
         missing = [c for c in needed if c not in self.channels]
         if missing:
             raise ValueError(f"the stream lacks channels {missing} that {type(window_clf).__name__}"
@@ -151,7 +155,7 @@ class OnlineClassifier:
         self.resampler.reset()
         if self._extractor is not None:
             self._extractor.reset()
-        self._tail = np.zeros((0, len(self._cols)))
+        self._tail = np.zeros((0, len(self._plan.inputs)))
         self._n = 0  # resampled samples seen
         self.belief: np.ndarray | None = None
         self.belief_age_s = float("inf")
@@ -162,7 +166,7 @@ class OnlineClassifier:
         samples = np.asarray(samples, dtype=np.float64)
         if samples.ndim != 2 or samples.shape[1] != len(self.channels):
             raise ValueError(f"expected samples [n, {len(self.channels)}], got {samples.shape}")
-        x = self.resampler.update(samples[:, self._cols])
+        x = self._plan.apply(self.resampler.update(samples[:, self._cols]))
         ends, proba = self._windows(x)
         self._n += len(x)
         self.events = []

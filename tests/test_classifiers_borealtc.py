@@ -14,7 +14,19 @@ pytestmark = pytest.mark.skipif(not ROOT.is_dir(), reason=f"BorealTC data not fo
 
 @pytest.fixture(scope="module")
 def small():
-    return borealtc.load_borealtc(ROOT, max_runs_per_class=2)
+    with pytest.warns(UserWarning, match="MIXED"):  # pro files without their imu: skipped
+        return borealtc.load_borealtc(ROOT, max_runs_per_class=2, missing="skip")
+
+
+def test_real_tree_names_its_lone_pro_files_and_pairs_the_rest():
+    with pytest.raises(ValueError, match=r"FLOORING/pro_04\.csv\.gz has no imu_04"):
+        borealtc.load_borealtc(ROOT)
+    with pytest.warns(UserWarning):
+        data = borealtc.load_borealtc(ROOT, classes=["ICE"], with_motor=True, missing="skip")
+    assert data.channels[6:] == ("curL", "curR", "velL", "velR")
+    assert data.meta["motor_rate_hz"] == [6.5] and data.sample_rate_hz == 100.0
+    cur = np.concatenate([r["sensors"][:, 6:8] for r in data.runs])
+    assert cur.min() >= 0 and 3 < cur.max() < 40  # amperes, magnitudes
 
 
 def test_loader_maps_channels_and_classes(small):
@@ -36,9 +48,10 @@ def test_run_protocol_never_shares_runs_and_block_protocol_does(small):
 
 
 def test_quick_evaluation_beats_chance(small):
-    rows = evaluate_borealtc(ROOT, {"tdf-svm": {"max_train_windows": 1500}}, "block",
-                             max_runs_per_class=2, max_folds=1, hop_s=0.5)
-    assert rows[0]["accuracy"] > 0.5  # chance is 0.2
+    for channels in ("imu", "imu+motor"):
+        rows = evaluate_borealtc(ROOT, {"tdf-svm": {"max_train_windows": 1500}}, "block",
+                                 channels=channels, max_runs_per_class=2, max_folds=1, hop_s=0.5)
+        assert rows[0]["accuracy"] > 0.5 and rows[0]["channels"] == channels  # chance is 0.2
 
 
 def test_metrics_by_hand():

@@ -16,7 +16,8 @@ import numpy as np
 from sklearn.ensemble import RandomForestClassifier
 from sklearn.svm import SVC
 
-from classifiers.base import WindowClassifier, register, sensor_channels
+from classifiers.base import WindowClassifier, evenly_spaced, register, sensor_channels
+from classifiers.features.motor import motor_summary
 from classifiers.features.tdf import estimate_thresholds, tdf_batch
 
 
@@ -27,13 +28,16 @@ def fft_magnitudes(X: np.ndarray) -> np.ndarray:
 
 
 class _FeatureModel(WindowClassifier):
-    """Standardised features of the IMU channels into a scikit-learn model."""
+    """Standardised features of the IMU channels (and of ``motor_channels``, if asked) into a
+    scikit-learn model."""
 
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = (),
-                 sensors: Sequence[str] | None = None, random_state: int | None = 0):
+                 sensors: Sequence[str] | None = None, random_state: int | None = 0,
+                 motor_channels: Sequence[str] | None = None):
         super().__init__(sample_rate_hz=sample_rate_hz, channels=channels)
         self.sensors = sensors
         self.random_state = random_state
+        self.motor_channels = motor_channels
 
     def required_channels(self, channels: Sequence[str]) -> list[str]:
         return sensor_channels(channels, self.sensors, self.registry_name)
@@ -65,10 +69,8 @@ class _SVMModel(_FeatureModel):
     def _fit_model(self, Z: np.ndarray, y: np.ndarray) -> None:
         if not self.C > 0:
             raise ValueError(f"C must be > 0, got {self.C!r}")
-        if self.max_train_windows is not None and len(Z) > int(self.max_train_windows):
-            # evenly spaced subset: overlapping windows are near copies, and libsvm is O(n^2)
-            keep = np.linspace(0, len(Z) - 1, int(self.max_train_windows)).round().astype(int)
-            Z, y = Z[keep], y[keep]
+        keep = evenly_spaced(len(Z), self.max_train_windows)  # libsvm is O(n^2)
+        Z, y = Z[keep], y[keep]
         self.train_features_, self.train_labels_ = Z.astype(np.float64), y.astype(np.int64)
         self._after_load()
 
@@ -87,32 +89,37 @@ class _SVMModel(_FeatureModel):
 
 @register("svm-fft")
 class SVMFFTClassifier(_SVMModel):
-    """RBF SVM with Platt probabilities on log FFT magnitudes of the IMU channels."""
+    """RBF SVM with Platt probabilities on log FFT magnitudes of the IMU channels; motor
+    channels enter as their window mean, std, min and max (``motor_summary``)."""
 
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = (),
                  sensors: Sequence[str] | None = None, C: float = 10.0,
                  gamma: str | float = "scale",
                  max_train_windows: int | None = None,
-                 random_state: int | None = 0):
-        super().__init__(sample_rate_hz, channels, sensors, random_state)
+                 random_state: int | None = 0, motor_channels: Sequence[str] | None = None):
+        super().__init__(sample_rate_hz, channels, sensors, random_state, motor_channels)
         self.max_train_windows = max_train_windows
         self.C = C
         self.gamma = gamma
 
     def _features(self, X: np.ndarray) -> np.ndarray:
-        return fft_magnitudes(X)
+        motor = self.motor_mask()
+        if not motor.any():
+            return fft_magnitudes(X)
+        return np.concatenate([fft_magnitudes(X[..., ~motor]), motor_summary(X[..., motor])], 1)
 
 
 @register("tdf-svm")
 class TDFSVMClassifier(_SVMModel):
-    """RBF SVM with Platt probabilities on all nine time-domain features of every IMU channel."""
+    """RBF SVM with Platt probabilities on all nine time-domain features of every IMU channel
+    (and motor channel)."""
 
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = (),
                  sensors: Sequence[str] | None = None, C: float = 10.0,
                  gamma: str | float = "scale",
                  threshold_scale: float = 0.25, max_train_windows: int | None = None,
-                 random_state: int | None = 0):
-        super().__init__(sample_rate_hz, channels, sensors, random_state)
+                 random_state: int | None = 0, motor_channels: Sequence[str] | None = None):
+        super().__init__(sample_rate_hz, channels, sensors, random_state, motor_channels)
         self.max_train_windows = max_train_windows
         self.C = C
         self.gamma = gamma
@@ -124,7 +131,8 @@ class TDFSVMClassifier(_SVMModel):
 
 @register("rf-tdf")
 class RFTDFClassifier(_FeatureModel):
-    """Random forest on all nine time-domain features of every IMU channel."""
+    """Random forest on all nine time-domain features of every IMU channel (and motor
+    channel)."""
 
     _transient_state = ()
     test_params: ClassVar[dict] = {"n_estimators": 10}
@@ -132,8 +140,8 @@ class RFTDFClassifier(_FeatureModel):
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = (),
                  sensors: Sequence[str] | None = None, n_estimators: int = 200,
                  min_samples_leaf: int = 1, threshold_scale: float = 0.25,
-                 random_state: int | None = 0):
-        super().__init__(sample_rate_hz, channels, sensors, random_state)
+                 random_state: int | None = 0, motor_channels: Sequence[str] | None = None):
+        super().__init__(sample_rate_hz, channels, sensors, random_state, motor_channels)
         self.n_estimators = n_estimators
         self.min_samples_leaf = min_samples_leaf
         self.threshold_scale = threshold_scale

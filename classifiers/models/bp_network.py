@@ -20,6 +20,7 @@ import numpy as np
 
 from classifiers.base import WindowClassifier, register, require
 from classifiers.features.fft import fft_features
+from classifiers.features.motor import motor_summary
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:
@@ -68,7 +69,8 @@ class Bai2019Classifier(WindowClassifier):
     Probabilities are the linear outputs clipped at 1e-6 and normalised to sum to one (the network
     is trained on one-hot targets, so its outputs already approximate class probabilities).
     ``loss_curve_`` is the RMS training error after each epoch (paper Fig. 8; set ``alpha=0`` for
-    the curve without momentum).
+    the curve without momentum). Motor channels (``motor_channels``, not in the paper) add
+    their window mean, std, min and max, standardised with the training windows' statistics.
     """
 
     test_params: ClassVar[dict] = {"epochs": 3, "hidden": 5}  # small: generic test suite
@@ -76,7 +78,8 @@ class Bai2019Classifier(WindowClassifier):
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = (),
                  axes: Sequence[str] = ("acc_x", "acc_y", "acc_z"), n_fft: int = 100,
                  hidden: int = 25, eta: float = 0.1, alpha: float = 0.05, epochs: int = 100,
-                 update: str = "online", random_state: int | None = 0):
+                 update: str = "online", random_state: int | None = 0,
+                 motor_channels: Sequence[str] | None = None):
         super().__init__(sample_rate_hz=sample_rate_hz, channels=channels)
         self.axes = axes
         self.n_fft = n_fft
@@ -86,6 +89,7 @@ class Bai2019Classifier(WindowClassifier):
         self.epochs = epochs
         self.update = update
         self.random_state = random_state
+        self.motor_channels = motor_channels
 
     def required_channels(self, channels: Sequence[str]) -> list[str]:
         if isinstance(self.axes, str) or len(self.axes) == 0:
@@ -103,13 +107,23 @@ class Bai2019Classifier(WindowClassifier):
         if not self.eta > 0 or not 0 <= self.alpha < 1:
             raise ValueError(f"need eta > 0 and 0 <= alpha < 1, got {self.eta!r}, {self.alpha!r}")
 
-    def features(self, X: np.ndarray) -> np.ndarray:
-        """Channel-selected windows ``[n, T, A]`` -> the paper's ``[n, A * n_fft]`` vectors."""
-        return fft_features(X, self.n_fft)
+    def features(self, X: np.ndarray, fit: bool = False) -> np.ndarray:
+        """Channel-selected windows ``[n, T, A (+ M)]`` -> the paper's ``[n, A * n_fft]``
+        vectors (+ the ``4 M`` standardised motor statistics, whose scaling ``fit`` sets)."""
+        motor = self.motor_mask()
+        F = fft_features(X[..., ~motor], self.n_fft)
+        if not motor.any():
+            return F
+        S = motor_summary(X[..., motor])
+        if fit:
+            self.motor_mean_ = S.mean(axis=0)
+            std = S.std(axis=0)
+            self.motor_scale_ = np.where(std > 1e-12, std, 1.0)
+        return np.concatenate([F, (S - self.motor_mean_) / self.motor_scale_], axis=1)
 
     def _fit(self, X: np.ndarray, y: np.ndarray) -> None:
         self._check_params()
-        F = self.features(X)
+        F = self.features(X, fit=True)
         m = len(self.classes_)
         Y = np.eye(m)[y]
         rng = np.random.default_rng(self.random_state)

@@ -21,8 +21,8 @@ from torch import nn
 from classifiers.base import LABEL_NAMES, register, require
 from classifiers.features.heatmap import MinMaxBounds, fit_minmax
 from classifiers.models import fusion_kernels as fk
-from classifiers.models.deep import LABEL_UPDATES, TorchWindowClassifier, torch_threads
 from classifiers.models.fusion_blocks import BACKBONES, BRANCHES, FusionNet
+from classifiers.models.torch_base import LABEL_UPDATES, TorchWindowClassifier, torch_threads
 
 IMU = ("acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z")
 FEET = ("FL", "FR", "RL", "RR")

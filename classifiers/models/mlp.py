@@ -87,7 +87,8 @@ class Sarcevic2023Classifier(WindowClassifier):
 
     ``reject_threshold``: ``predict`` returns ``"unknown"`` where the largest probability is below
     it (the paper's suggestion for terrains not seen in training). Probabilities are the linear
-    outputs clipped at 1e-6 and normalised.
+    outputs clipped at 1e-6 and normalised. Motor channels (``motor_channels``) get all nine
+    TDFs, like the gyroscope (no sensor bias to hide), and stream like the IMU ones.
     """
 
     test_params: ClassVar[dict] = {"hidden_sizes": (3,), "restarts": 2, "max_epochs": 5}
@@ -98,7 +99,7 @@ class Sarcevic2023Classifier(WindowClassifier):
                  restarts: int = 4, max_epochs: int = 200, patience: int = 20,
                  batch_size: int = 256, learning_rate: float = 3e-3,
                  validation_fraction: float = 0.3, reject_threshold: float | None = None,
-                 random_state: int | None = 0):
+                 random_state: int | None = 0, motor_channels: Sequence[str] | None = None):
         super().__init__(sample_rate_hz=sample_rate_hz, channels=channels)
         self.features = features
         self.sensors = sensors
@@ -112,6 +113,7 @@ class Sarcevic2023Classifier(WindowClassifier):
         self.validation_fraction = validation_fraction
         self.reject_threshold = reject_threshold
         self.random_state = random_state
+        self.motor_channels = motor_channels
 
     # -- channels and features ---------------------------------------------------------------
     def required_channels(self, channels: Sequence[str]) -> list[str]:
