@@ -18,8 +18,10 @@ from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 from gymnasium.envs.registration import register
+
+from terrain_env.utils import limits
+from terrain_env.utils.checks import check_int
 
 ROVER_ID = "terrain_env/Rover-v0"
 QUADRUPED_ID = "terrain_env/Quadruped-v0"
@@ -57,6 +59,9 @@ def wrap_belief(env: gym.Env, belief: Any = None, belief_kwargs: dict | None = N
             raise ValueError(f"obs_fields must be a list of field names, got the string "
                              f"{obs_fields!r}")
         env = ObservationFields(env, obs_fields)
+    if belief_kwargs is not None and not isinstance(belief_kwargs, dict):
+        raise ValueError(f"belief_kwargs must be a dict of TerrainBelief arguments, got "
+                         f"{belief_kwargs!r}")
     if belief is None:
         if belief_kwargs:
             raise ValueError(f"belief_kwargs {sorted(belief_kwargs)} given without a belief")
@@ -81,8 +86,8 @@ def time_limit_steps(env_id: str, frame_skip: int | None = None) -> int:
     params = inspect.signature(cls).parameters
     if frame_skip is None:
         frame_skip = params["frame_skip"].default
-    if not isinstance(frame_skip, int | np.integer) or frame_skip < 1:
-        raise ValueError(f"frame_skip must be a positive integer, got {frame_skip!r}")
+    check_int("frame_skip", frame_skip, 1, limits.MAX_FRAME_SKIP,
+              "terrain_env.utils.limits.MAX_FRAME_SKIP")
     seconds = next(iter(cls_tasks(cls).values()))().config.time_limit_s
     return max(1, round(seconds * PHYSICS_HZ / int(frame_skip)))
 

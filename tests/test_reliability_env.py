@@ -21,12 +21,12 @@ from gymnasium.error import ResetNeeded
 
 import terrain_env  # noqa: F401  (registers the ids)
 from terrain_env.envs import QuadrupedEnv, RoverEnv
-from terrain_env.envs import base as env_base
 from terrain_env.robots.quadruped.constants import JOINT_NAMES
 from terrain_env.robots.quadruped.model import QUADRUPED_XML
 from terrain_env.sensors.noise import ChannelNoise
 from terrain_env.terrain import layout as layout_mod
 from terrain_env.terrain.layout import TerrainLayout
+from terrain_env.utils import limits
 
 pytestmark = pytest.mark.reliability
 
@@ -209,11 +209,41 @@ def test_user_mjcf_timestep_must_be_positive(timestep: str, tmp_path) -> None:
         QuadrupedEnv(layout=TINY, xml_file=3)
 
 
+@pytest.mark.parametrize("lead_in_m", [0.0, 0.2])
+def test_quadruped_needs_ground_under_its_rear_feet(lead_in_m: float) -> None:
+    with pytest.raises(ValueError, match="rear feet need 0.32 m: give the stripes lead_in_m"):
+        QuadrupedEnv(layout={**TINY, "lead_in_m": lead_in_m})
+    RoverEnv(layout={**TINY, "lead_in_m": lead_in_m})  # the rover starts 0.5 m in
+
+
+@pytest.mark.parametrize(("kw", "match"), [
+    ({"smoothing": float("nan")}, "smoothing must be in"),
+    ({"smoothing": "0.5"}, "smoothing must be in"),
+    ({"classes": "concrete"}, "classes must be a list of class names"),
+    ({"classes": ["concrete", None]}, r"classes\[1\] must be a non-empty string"),
+    ({"classes": ["sand", "sand"]}, "classes must be distinct"),
+    ({"torch_threads": 0}, "torch_threads must be a positive integer"),
+])
+def test_bad_belief_settings(kw: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        gym.make(IDS["rover"], layout=TINY, belief="oracle", belief_kwargs=kw)
+    with pytest.raises(ValueError, match="belief_kwargs must be a dict"):
+        gym.make(IDS["quadruped"], layout=TINY, belief="oracle", belief_kwargs=["hop_s"])
+
+
+@pytest.mark.parametrize("key", ["window_s", "hop_s"])
+@pytest.mark.parametrize("value", [float("nan"), -0.1, 0.0, "0.1"])
+def test_bad_online_timing(key: str, value, model_file: str) -> None:
+    with pytest.raises(ValueError, match=f"{key} must be > 0"):
+        gym.make(IDS["rover"], layout=TINY, belief=model_file, belief_kwargs={key: value})
+
+
 @pytest.mark.parametrize("noise", [{"white_std": -1.0}, {"bias_walk": float("nan")},
                                    {"lsb": "0.1"}, {"limit": 0.0}, {"limit": float("nan")},
-                                   {"hold": 0}, {"hold": 1.5}, {"bias_std": None}])
+                                   {"hold": 0}, {"hold": 1.5}, {"hold": 10**30},
+                                   {"bias_std": None}])
 def test_channel_noise_parameters(noise: dict) -> None:
-    with pytest.raises(ValueError, match=f"ChannelNoise {next(iter(noise))} must be"):
+    with pytest.raises(ValueError, match=f"ChannelNoise {next(iter(noise))} (must be|.* limit)"):
         ChannelNoise(**noise)
 
 
@@ -235,6 +265,7 @@ def test_numpy_scalars_and_valid_values_still_work(robot: str) -> None:
     ({"kind": "grid", "materials": ["ice"], "n_x": 100, "n_y": 100, "tile_m": 1.0},
      "MAX_TILES"),
     ({"kind": "patches", "materials": ["sand"], "n_patches": 10**9}, "MAX_TILES"),
+    ({"kind": "stripes", "materials": ["ice"] * 10**6, "length_m": 1e-3}, "MAX_TILES"),
     ({"kind": "stripes", "materials": ["gravel"], "length_m": 400.0}, "MAX_HFIELD_CELLS"),
     ({"kind": "grid", "materials": ["ice", "gravel"], "n_x": 40, "n_y": 20}, "MAX_HFIELD_CELLS"),
 ])
@@ -254,14 +285,14 @@ def test_size_limits_can_be_raised(monkeypatch) -> None:
         RoverEnv(layout=grid)
     monkeypatch.setattr(layout_mod, "MAX_TILES", 6)
     RoverEnv(layout=grid)
-    monkeypatch.setattr(env_base, "MAX_FRAME_SKIP", 4)
+    monkeypatch.setattr(limits, "MAX_FRAME_SKIP", 4)
     with pytest.raises(ValueError, match="frame_skip 8 is above the limit 4 .*MAX_FRAME_SKIP"):
         QuadrupedEnv(layout=TINY, frame_skip=8)
 
 
 @pytest.mark.parametrize("robot", BOTH)
 def test_frame_skip_and_render_size_limits(robot: str) -> None:
-    with pytest.raises(ValueError, match="frame_skip 1000000 is above the limit 1000"):
+    with pytest.raises(ValueError, match="frame_skip 1000000 is above the limit 400 .*limits"):
         _make(robot, frame_skip=10**6)
     with pytest.raises(ValueError, match="width 5000 is above the limit 4096 .*MAX_RENDER_SIZE"):
         _make(robot, width=5000)
@@ -348,7 +379,8 @@ def _round_trips(env) -> None:
     env.reset(seed=3)
     for _ in range(5):
         env.step(_action(env))
-    copies = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+    copies = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env), copy.copy(env),
+              pickle.loads(pickle.dumps(env, protocol=0))]
     want = _trace(env)
     for c in copies:
         assert _trace(c) == want

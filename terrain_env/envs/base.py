@@ -41,13 +41,10 @@ from terrain_env.sensors.stream import SensorStream, sensor_columns
 from terrain_env.tasks.base import Task
 from terrain_env.terrain.arena import Arena
 from terrain_env.terrain.layout import TerrainLayout, TileMap
+from terrain_env.utils import limits
 from terrain_env.utils.checks import check_bool, check_choice, check_int
 
 RENDER_MODES = ("rgb_array", "human")
-#: physics substeps per control step, at most: 1000 is 2.5 s of simulated time at the robots'
-#: 400 Hz and tens of ms of compute per step (1e6 took 24 s a step). Raise it by setting
-#: ``terrain_env.envs.base.MAX_FRAME_SKIP``.
-MAX_FRAME_SKIP = 1000
 #: render ``width`` and ``height`` in pixels, at most (the model's offscreen buffer is raised
 #: to fit them). Raise it by setting ``terrain_env.envs.base.MAX_RENDER_SIZE``.
 MAX_RENDER_SIZE = 4096
@@ -64,7 +61,7 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-__all__ = ["MAX_FRAME_SKIP", "MAX_RENDER_SIZE", "TerrainEnv", "check_choice", "has_display"]
+__all__ = ["MAX_RENDER_SIZE", "TerrainEnv", "check_choice", "has_display"]
 
 
 class TerrainEnv(gym.Env):
@@ -110,8 +107,10 @@ class TerrainEnv(gym.Env):
         height: int = 360,
     ):
         self._episode = _NEEDS_RESET
-        self.frame_skip = check_int("frame_skip", frame_skip, 1, MAX_FRAME_SKIP,
-                                    "terrain_env.envs.base.MAX_FRAME_SKIP")
+        # at most limits.MAX_FRAME_SKIP (400: one decision per simulated second at 400 Hz, a
+        # few ms of compute per step; 1e6 took 24 s a step), read here at every construction
+        self.frame_skip = check_int("frame_skip", frame_skip, 1, limits.MAX_FRAME_SKIP,
+                                    "terrain_env.utils.limits.MAX_FRAME_SKIP")
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode {render_mode!r} not in {RENDER_MODES} or None")
         if render_mode == "human" and not has_display():

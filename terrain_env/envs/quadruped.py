@@ -81,6 +81,13 @@ class QuadrupedEnv(TerrainEnv):
         self.kv = None if kv is None else check_real("kv", kv, 0.0)
         super().__init__(layout, frame_skip, sensor_noise, noise_overrides, texture_seed,
                          render_mode, width, height)
+        # it starts at x = 0 (the rover moves up to 0.5 m in instead): its rear feet need ground
+        need = 0.1 - float(np.min(self.robot.nominal_feet(self.robot.standing_height)[:, 0]))
+        behind = 0.0 - float(self.arena.bounds[0])
+        if behind < need:
+            raise ValueError(f"layout has {behind:g} m of ground behind the start (x = 0) but "
+                             f"the quadruped's rear feet need {need:.2f} m: give the stripes "
+                             f"lead_in_m >= {need:.2f}")
         n_act = quad.ACTION_MODES[action_mode][0]
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
         self._last_action = np.zeros(n_act)

@@ -32,7 +32,7 @@ class ChannelNoise:
         for k in ("white_std", "bias_std", "bias_walk", "lsb"):
             check_real(f"ChannelNoise {k}", getattr(self, k), 0.0)
         check_real("ChannelNoise limit", self.limit, 0.0, strict=True, inf_ok=True)
-        check_int("ChannelNoise hold", self.hold)
+        check_int("ChannelNoise hold", self.hold, 1, 10**6)  # 10**6: 40 min at 400 Hz
 
 
 G = 9.80665

@@ -75,6 +75,9 @@ def _validate(kind: str, materials: tuple[str, ...], p: dict) -> None:
         raise ValueError(f"unknown layout kind {kind!r}; allowed: {list(KINDS)}")
     if not materials:
         raise ValueError("layout needs a non-empty list `materials`")
+    if len(materials) > MAX_TILES:  # before the per-name checks: a stripe per material
+        raise ValueError(checks.above_limit("layout materials count", len(materials), MAX_TILES,
+                                            "terrain_env.terrain.layout.MAX_TILES"))
     for m in materials:
         if not isinstance(m, str):
             raise ValueError(f"layout materials must be names, got {m!r}; allowed: "

@@ -42,6 +42,7 @@ from gymnasium import spaces
 
 from classifiers.base import LABEL_NAMES, OnlineTerrainClassifier, WindowClassifier
 from classifiers.online import OnlineClassifier
+from terrain_env.utils.checks import check_int, check_real, check_str, is_real
 from terrain_env.wrappers.fields import observation_structure
 
 SOURCES = ("none", "uniform", "oracle")
@@ -56,6 +57,24 @@ def _torch_modules(obj: Any) -> list:
     import torch
 
     return [v for v in vars(obj).values() if isinstance(v, torch.nn.Module)]
+
+
+def _check_args(classes, window_s, hop_s, smoothing, torch_threads) -> None:
+    """Types and ranges of ``TerrainBelief``'s settings, named (the source is checked later)."""
+    if not (is_real(smoothing) and 0 <= smoothing < 1):
+        raise ValueError(f"smoothing must be in [0, 1), got {smoothing!r}")
+    for key, v in (("window_s", window_s), ("hop_s", hop_s)):
+        if v is not None:
+            check_real(key, v, 0.0, strict=True)
+    if torch_threads is not None:
+        check_int("torch_threads", torch_threads)
+    if classes is not None:
+        if isinstance(classes, str) or not isinstance(classes, Sequence | np.ndarray):
+            raise ValueError(f"classes must be a list of class names, got {classes!r}")
+        for i, c in enumerate(classes):
+            check_str(f"classes[{i}]", c)
+        if len(set(classes)) != len(classes):
+            raise ValueError(f"classes must be distinct, got {list(classes)}")
 
 
 class TerrainBelief(gym.Wrapper):
@@ -83,8 +102,7 @@ class TerrainBelief(gym.Wrapper):
         self.rate_hz = float(base.sensor_rate_hz)
         self.env_channels = tuple(base.sensor_channels)
         self.layout_classes = tuple(base.layout.materials)
-        if not 0 <= smoothing < 1:
-            raise ValueError(f"smoothing must be in [0, 1), got {smoothing!r}")
+        _check_args(classes, window_s, hop_s, smoothing, torch_threads)
         self.smoothing = float(smoothing)
         self.online: OnlineTerrainClassifier | None = None
         self._cols: np.ndarray | None = None
