@@ -87,6 +87,9 @@ def test_human_render_without_display_is_refused(robot: str, monkeypatch) -> Non
     with pytest.raises(ValueError, match="needs a display"):
         gym.make(IDS[robot], layout=TINY, render_mode="human", belief="oracle")
     assert "human" not in _make(robot).metadata["render_modes"]
+    monkeypatch.setenv("DISPLAY", ":12345")  # set, but no X server there: GLFW would exit
+    with pytest.raises(ValueError, match="GLFW cannot open DISPLAY=':12345'"):
+        gym.make(IDS[robot], layout=TINY, render_mode="human")
 
 
 # -- 5: arguments that fail later or make no sense ---------------------------------------------

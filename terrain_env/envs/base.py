@@ -24,7 +24,9 @@ costs one flag test for the episode rules (see ``TerrainEnv``).
 from __future__ import annotations
 
 import copy
+import functools
 import os
+import subprocess
 import sys
 import zlib
 
@@ -55,13 +57,31 @@ _BADQPOS, _BADQVEL, _BADQACC = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarn
 
 
 def has_display() -> bool:
-    """Whether MuJoCo's interactive viewer can open a window here."""
+    """Whether a display is configured for MuJoCo's viewer (cheap: the environment only)."""
     if sys.platform in ("darwin", "win32"):
         return True
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-__all__ = ["MAX_RENDER_SIZE", "TerrainEnv", "check_choice", "has_display"]
+@functools.lru_cache(maxsize=8)
+def _glfw_opens(display: str | None, wayland: str | None) -> bool:
+    # in a child process: MuJoCo exits the whole process when GLFW cannot start
+    probe = "import sys, glfw; sys.exit(0 if glfw.init() else 1)"
+    try:
+        return subprocess.run([sys.executable, "-c", probe], capture_output=True,
+                              timeout=60).returncode == 0
+    except (OSError, subprocess.SubprocessError):
+        return False
+
+
+def display_works() -> bool:
+    """Whether the viewer's GLFW really opens the configured display (a bogus ``DISPLAY``
+    passes ``has_display``); probed once per display, for ``render_mode="human"`` only."""
+    return has_display() and _glfw_opens(os.environ.get("DISPLAY"),
+                                         os.environ.get("WAYLAND_DISPLAY"))
+
+
+__all__ = ["MAX_RENDER_SIZE", "TerrainEnv", "check_choice", "display_works", "has_display"]
 
 
 class TerrainEnv(gym.Env):
@@ -113,10 +133,13 @@ class TerrainEnv(gym.Env):
                                     "terrain_env.utils.limits.MAX_FRAME_SKIP")
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode {render_mode!r} not in {RENDER_MODES} or None")
-        if render_mode == "human" and not has_display():
+        if render_mode == "human" and not display_works():
             # MuJoCo's viewer would exit the whole process at the first frame
-            raise ValueError("render_mode='human' needs a display (DISPLAY and WAYLAND_DISPLAY "
-                             "are unset); use render_mode='rgb_array' to render headless")
+            why = ("DISPLAY and WAYLAND_DISPLAY are unset" if not has_display() else
+                   f"GLFW cannot open DISPLAY={os.environ.get('DISPLAY')!r} / WAYLAND_DISPLAY="
+                   f"{os.environ.get('WAYLAND_DISPLAY')!r}")
+            raise ValueError(f"render_mode='human' needs a display ({why}); use "
+                             "render_mode='rgb_array' to render headless")
         self.width, self.height = (check_int(k, v, 1, MAX_RENDER_SIZE,
                                              "terrain_env.envs.base.MAX_RENDER_SIZE")
                                    for k, v in (("width", width), ("height", height)))
