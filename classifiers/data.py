@@ -218,6 +218,7 @@ def load_dataset(path: str | os.PathLike) -> Dataset:
         if fmt != FORMAT:
             raise ValueError(f"{where} is not a terrain-gym dataset (format attribute {fmt!r})")
         version = f.attrs.get("format_version")
+        version = version.item() if isinstance(version, np.generic) else version
         if version != FORMAT_VERSION:
             raise ValueError(f"{where} has format version {version!r}; this software reads "
                              f"version {FORMAT_VERSION}")

@@ -233,9 +233,18 @@ def _belief_permutation(path, trained: Sequence[str] | None,
 
 
 def model_config(path: str | os.PathLike) -> dict:
-    """The ``config.json`` saved beside a model by :func:`train` (``{}`` if there is none)."""
+    """The ``config.json`` saved beside a model by :func:`train` (``{}`` if there is none),
+    checked (``policies.safe_load.check_config``): a ValueError names the file and the field."""
+    from policies.safe_load import check_config
+
     cfg = Path(path).parent / "config.json"
-    return json.loads(cfg.read_text()) if cfg.is_file() else {}
+    if not cfg.is_file():
+        return {}
+    try:
+        data = json.loads(cfg.read_text())
+    except (OSError, ValueError) as e:
+        raise ValueError(f"{cfg} is not readable JSON ({e})") from None
+    return check_config(data, cfg, tuple(ENV_IDS), ALGOS)
 
 
 def load_policy(path: str | os.PathLike, observation_space=None,
@@ -250,9 +259,11 @@ def load_policy(path: str | os.PathLike, observation_space=None,
     ``belief_slice`` (the env's ``TerrainBelief.belief_classes`` and
     ``observation_structure["belief"]``) are lined up with the classes the model was trained
     on: the same names in another order are permuted (an oracle over the layout's order, a
-    classifier over its sorted classes), other names raise.
+    classifier over its sorted classes), other names raise. A ``config.json`` saying
+    ``normalize: true`` needs its ``obs_normalization.json``: without it the policy would read
+    raw observations it never saw.
     """
-    from policies.safe_load import load_sb3, saved_observation_shape
+    from policies.safe_load import load_sb3, read_normalization, saved_observation_shape
 
     path = Path(path)
     if not path.is_file():
@@ -268,17 +279,19 @@ def load_policy(path: str | os.PathLike, observation_space=None,
     mean = var = None
     clip, eps = 10.0, 1e-8
     if norm.is_file():
-        stats = json.loads(norm.read_text())
-        mean, var = np.asarray(stats["mean"]), np.asarray(stats["var"])
-        clip, eps = float(stats["clip_obs"]), float(stats["epsilon"])
-        if mean.shape != model.observation_space.shape:
-            raise ValueError(f"{norm} holds statistics of shape {mean.shape}; the model reads "
-                             f"{model.observation_space.shape}")
+        if cfg.get("normalize") is False:
+            raise ValueError(f"{path.parent}/config.json says normalize: false but "
+                             f"{NORMALIZATION_FILE} is there: which one is wrong?")
+        mean, var, clip, eps = read_normalization(norm, model.observation_space.shape)
     elif (path.parent / "vecnormalize.pkl").exists():
         raise ValueError(f"{path.parent} has vecnormalize.pkl but no {NORMALIZATION_FILE}: "
                          "pickles are not loaded (they can run code). If you trust it, convert "
                          "it once: policies.rl.save_normalization(VecNormalize.load(pkl, venv), "
                          "folder)")
+    elif cfg.get("normalize"):
+        raise ValueError(f"{path.parent}/config.json says normalize: true but {norm} is "
+                         f"missing: the policy would read raw observations it was not trained "
+                         f"on")
 
     def policy(obs: np.ndarray) -> np.ndarray:
         o = np.asarray(obs, np.float32)
