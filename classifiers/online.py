@@ -146,6 +146,12 @@ class OnlineClassifier:
         self._extractor = make_extractor(self.hop) if make_extractor else None
         self.reset()
 
+    def __reduce__(self):
+        # pickled as its arguments (the one-window predictor may be a closure): a copy starts
+        # afresh, like a pickled env (window_s None: the fitted window, checked at build)
+        return (type(self), (self.clf, self.sample_rate_hz, self.channels, None, self.hop_s,
+                             self.smoothing))
+
     def reset(self) -> None:
         # a classifier may offer a faster one-window predictor bound to its current weights
         make = getattr(self.clf, "window_predictor", None)

@@ -453,3 +453,32 @@ def test_classifier_beliefs_round_trip(robot: str, model_file: str) -> None:
     _round_trips(gym.make(IDS[robot], **kw, belief=model_file))  # a path source
     _round_trips(gym.make(IDS[robot], **kw, belief=io.load(model_file),
                           belief_kwargs={"hop_s": 0.02, "smoothing": 0.5}))
+
+
+class _Online:
+    """A minimal OnlineTerrainClassifier (module level, so pickle finds it)."""
+
+    classes = ("concrete", "sand")
+    channels = ("acc_x",)
+    sample_rate_hz = 400.0
+
+    def reset(self) -> None:
+        self.n = 0
+
+    def update(self, samples: np.ndarray) -> np.ndarray:
+        self.n += len(samples)
+        return np.array([0.5 + 0.5 * np.tanh(self.n / 100), 0.5 - 0.5 * np.tanh(self.n / 100)])
+
+
+@pytest.mark.parametrize("robot", BOTH)
+def test_online_classifier_beliefs_round_trip(robot: str, model_file: str) -> None:
+    from classifiers import OnlineClassifier, io
+
+    kw = {"layout": {**TINY, "materials": ["concrete", "sand"]}}
+    env = ENVS[robot](**kw)
+    online = OnlineClassifier(io.load(model_file), env.sensor_rate_hz, env.sensor_channels,
+                              hop_s=0.02, smoothing=0.3)
+    for c in (pickle.loads(pickle.dumps(online)), copy.deepcopy(online)):
+        assert (c.hop, c.smoothing, c.channels) == (online.hop, online.smoothing, online.channels)
+    _round_trips(gym.make(IDS[robot], **kw, belief=online))
+    _round_trips(gym.make(IDS[robot], **kw, belief=_Online()))
