@@ -259,3 +259,77 @@ def test_video_passes_its_options_and_records(tmp_path, capsys, monkeypatch) -> 
                       {"fps": 25.0, "width": 640, "height": 480, "rover_mode": "argmax"})]
     assert "video: frames 25, fps 25, seconds 1" in stdout and "seeds: seed 3" in stdout
     assert json.loads((tmp_path / "q.mp4.run.json").read_text())["outputs"] == [str(out)]
+
+
+# issue 16, class 7: every numeric option has a range, every bad value one error line naming it
+RANGES = [
+    (["collect", "--speeds", "-5", "--out", "d.h5"], "expected comma-separated numbers > 0"),
+    (["collect", "--speeds", "1e6", "--out", "d.h5"],
+     "speeds [1000000.0] are out of range: the rover drives commanded speeds in (0, 2] m/s"),
+    (["collect", "--robot", "quadruped", "--speeds", "1.5", "--out", "d.h5"],
+     "the quadruped drives commanded speeds in (0, 1.2] m/s"),
+    (["collect", "--speeds", "a,b", "--out", "d.h5"], "expected comma-separated numbers > 0"),
+    (["collect", "--speeds", "nan", "--out", "d.h5"], "expected comma-separated numbers > 0"),
+    (["collect", "--seconds", "0.1", "--out", "d.h5"], "seconds must be in (0.5, 3600]"),
+    (["collect", "--seconds", "1e9", "--out", "d.h5"], "argument --seconds: expected a number in"),
+    (["collect", "--runs", "0", "--out", "d.h5"], "argument --runs: expected a whole number in [1"),
+    (["collect", "--seed", "-1", "--out", "d.h5"], "argument --seed: expected a whole number in"),
+    (["collect", "--seed", str(2**40), "--out", "d.h5"], "argument --seed"),
+    (["train", "--dataset", "d.h5", "--out", "m.st", "--params", "[1]"], "expected a JSON object"),
+    (["train", "--dataset", "d.h5", "--out", "m.st", "--rate-hz", "1e6"],
+     "argument --rate-hz: expected a number in (0, 10000], got '1e6'"),
+    (["train", "--dataset", "d.h5", "--out", "m.st", "--window-s", "0"], "argument --window-s"),
+    (["train", "--dataset", "d.h5", "--out", "m.st", "--hop-s", "inf"], "argument --hop-s"),
+    (["evaluate", "--model", "m", "--dataset", "d", "--hop-s", "-1"], "argument --hop-s"),
+    (["train-policy", "--frame-skip", "0", "--out", "OUT"],
+     "argument --frame-skip: expected a whole number in [1, 400], got '0'"),
+    (["train-policy", "--frame-skip", "1000000", "--out", "OUT"], "argument --frame-skip"),
+    (["train-policy", "--action-mode", "", "--out", "OUT"],
+     "--action-mode '' is not a rover action mode; allowed: velocity, speed, wheels"),
+    (["train-policy", "--robot", "quadruped", "--action-mode", "speed", "--out", "OUT"],
+     "not a quadruped action mode; allowed: gait, joints"),
+    (["train-policy", "--n-envs", "0", "--out", "OUT"], "argument --n-envs: expected a whole"),
+    (["train-policy", "--n-envs", "1e12", "--out", "OUT"], "argument --n-envs"),
+    (["train-policy", "--steps", "-1", "--out", "OUT"], "argument --steps"),
+    (["train-policy", "--obs-fields", "speed,,yaw", "--out", "OUT"],
+     "--obs-fields must be comma-separated field names"),
+    (["compare", "--workers", "-1", "--out", "OUT"], "argument --workers: expected a whole"),
+    (["compare", "--workers", "100000", "--out", "OUT"], "argument --workers"),
+    (["compare", "--seeds", "1e9", "--out", "OUT"], "argument --seeds"),
+    (["compare", "--episodes-seed-offset", "-1", "--out", "OUT"], "--episodes-seed-offset"),
+    (["compare", "--smoothing", "1", "--out", "OUT"], "argument --smoothing"),
+    (["compare", "--stripe-length", "1e9", "--out", "OUT"], "argument --stripe-length"),
+    (["video", "--width", "-1"], "argument --width"),
+    (["video", "--fps", "0"], "argument --fps"),
+    (["video", "--seconds", "1e9"], "argument --seconds"),
+    (["demo", "--speed", "5"], "argument --speed: expected a number in (0, 2], got '5'"),
+    (["signatures", "--speed", "3"], "argument --speed"),
+    (["reproduce", "bai2019", "--seed", "-3"], "argument --seed"),
+]
+
+
+@pytest.mark.reliability
+@pytest.mark.parametrize(("argv", "match"), RANGES, ids=[" ".join(a[:3]) for a, _ in RANGES])
+def test_numbers_out_of_range_give_one_error_line(argv: list[str], match: str, capsys,
+                                                  tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    _one_error_line(*_run([w.replace("OUT", str(tmp_path / "out")) for w in argv], capsys),
+                    match)
+    assert not (tmp_path / "out").exists() and not (tmp_path / "d.h5").exists()
+
+
+@pytest.mark.reliability
+def test_every_numeric_option_is_bounded() -> None:
+    """An option typed as a number takes a range: unbounded ones are listed here, with why."""
+    from terrain_env.cli import _common
+
+    unbounded = {"positive_int", "positive_float"}
+    for command, parser in _subparsers().items():
+        if command == "bench":  # its options are bench/env_step.py's own
+            continue
+        for action in parser._actions:
+            if command == "evaluate" and action.dest != "hop_s":
+                continue  # issue 17 is adding the BorealTC protocol options (--folds, ...)
+            name = getattr(action.type, "__name__", "")
+            assert name not in unbounded, (command, action.dest, name)
+    assert _common.seed_int(str(2**32 - 1)) == 2**32 - 1
