@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import re
 import stat
 import subprocess
 import sys
@@ -207,3 +208,25 @@ def test_umask_without_proc(monkeypatch, umask):
     monkeypatch.setattr(files, "open", no_proc, raising=False)
     umask(0o027)
     assert files.current_umask() == 0o027 and os.umask(0o027) == 0o027
+
+
+WRITERS = re.compile(r'open\([^)]*["\'][wax]b?\+?["\']|\.savefig\(|h5py\.File\([^)]*["\'][wax]|'
+                     r'save_file\(|(?<!io)\.save\(|write_text\(|write_bytes\(|np\.save|'
+                     r'torch\.save\(|to_csv\(|write_frames\(|os\.replace\(|shutil\.(copy|move)')
+
+
+@pytest.mark.reliability
+def test_every_writer_goes_through_a_temporary(tmp_path):
+    """Each call that writes a file in the package writes a temporary from atomic_path (its
+    line names ``tmp``), or is terrain_env.utils.files itself: nothing is written in place."""
+    root = Path(__file__).resolve().parents[1]
+    found = []
+    for package in ("terrain_env", "classifiers", "policies"):
+        for path in sorted((root / package).rglob("*.py")):
+            if path == root / "terrain_env" / "utils" / "files.py":
+                continue
+            for n, line in enumerate(path.read_text().splitlines(), 1):
+                code = line.split("#")[0]
+                if WRITERS.search(code) and "tmp" not in code:
+                    found.append(f"{path.relative_to(root)}:{n}: {line.strip()}")
+    assert not found, "\n".join(found)
