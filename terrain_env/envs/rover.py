@@ -11,6 +11,7 @@ from gymnasium import spaces
 from terrain_env.envs.base import TerrainEnv, check_choice
 from terrain_env.envs.docs import env_docstring
 from terrain_env.robots import rover
+from terrain_env.robots.rover.constants import MOTOR_CHANNELS, WHEEL_NM_PER_AMP
 from terrain_env.robots.rover.drive import RoverDrive
 from terrain_env.robots.rover.kernels import (
     motor_effects,
@@ -89,6 +90,8 @@ class RoverEnv(TerrainEnv):
         self._trq_cols = slice(cols["torque_FL"].start, cols["torque_RR"].stop)
         self._wpos_cols = slice(cols["wheel_pos_FL"].start, cols["wheel_pos_RR"].stop)
         ch = self.stream.channels
+        # the motor channels are appended after the noisy stream (``_with_motor``)
+        self.sensor_channels = ch + MOTOR_CHANNELS
         self._mag_ch0 = ch.index("mag_x")
         self._acc_z_ch = ch.index("acc_z")
         self._mag_coupling, self._gear_amp = self.robot.motor.matrices(self.robot.torque_scale)
@@ -147,7 +150,22 @@ class RoverEnv(TerrainEnv):
         self.wheel_power_sum, self.wheel_slip_sum = power_and_slip(
             raw, self._wvel_cols.start, self._trq_cols.start, self._vel_cols.start,
             self._rim_weights)
-        return sensors
+        return self._with_motor(sensors)
+
+    def _with_motor(self, s: np.ndarray) -> np.ndarray:
+        """The stream block with ``curL, curR, velL, velR`` appended, computed from its noisy
+        torque and wheel-speed columns (left = FL + RL, right = FR + RR) as a motor driver
+        reports them; no random draw, so every other channel is as without them."""
+        t0, w0 = self._ch["torque_FL"], self._ch["wheel_vel_FL"]
+        tq = s[:, t0 : t0 + 4].astype(np.float64)
+        wv = s[:, w0 : w0 + 4].astype(np.float64)
+        out = np.empty((s.shape[0], s.shape[1] + 4), np.float32)
+        out[:, : s.shape[1]] = s
+        out[:, -4] = np.abs(tq[:, 0] + tq[:, 2]) / WHEEL_NM_PER_AMP
+        out[:, -3] = np.abs(tq[:, 1] + tq[:, 3]) / WHEEL_NM_PER_AMP
+        out[:, -2] = 0.5 * (wv[:, 0] + wv[:, 2]) * self.robot.wheel_radius
+        out[:, -1] = 0.5 * (wv[:, 1] + wv[:, 3]) * self.robot.wheel_radius
+        return out
 
     def _motor_effects(self, block: np.ndarray) -> None:
         """Add the motors' magnetic field and gear-mesh tone to the stream block's IMU columns

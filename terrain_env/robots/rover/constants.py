@@ -27,6 +27,17 @@ STREAM_SENSORS = (
 )
 #: stream channels computed in Python: the executed speed and yaw-rate command
 COMMAND_CHANNELS = ("cmd_vx", "cmd_wz")
+#: motor channels appended after the noisy stream, named as BorealTC's Husky reports them
+#: (``classifiers.features.motor.MOTOR_BASE``): each side's motor current (A, a magnitude, as
+#: the Husky reports it) and wheel speed (m/s). Computed from the noisy torque and wheel-speed
+#: columns, with no random draw of their own, so the other channels are unchanged.
+MOTOR_CHANNELS = ("curL", "curR", "velL", "velR")
+#: wheel torque per ampere of one side's motor (both wheels of a side on it, as on the Husky).
+#: An assumption, not a datasheet figure: 1 N m/A puts the Jackal-like rover's cruise current
+#: (about 2.6 N m per side at 0.5 m/s on concrete) near the 2.3 A median that BorealTC's Husky
+#: draws on asphalt and flooring. Classifiers standardise their inputs, so only the currents'
+#: relative changes between terrains matter to them.
+WHEEL_NM_PER_AMP = 1.0
 
 #: action mode -> (action size, meaning)
 ACTION_MODES: dict[str, tuple[int, str]] = {
