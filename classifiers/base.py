@@ -60,6 +60,12 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
 
     multilabel: bool = False
     default_hop_s: float = 0.05
+    #: how ``novelty_score`` scores a window: "mahalanobis" (shared-covariance distance to the
+    #: nearest class on the window's vibration features: the feature models) or "max_softmax"
+    #: (1 - the top calibrated probability: the networks)
+    novelty_method: str = "mahalanobis"
+    #: label ``predict_open`` gives windows above the novelty threshold
+    unknown_label: str = "unknown"
 
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = ()):
         self.sample_rate_hz = sample_rate_hz
@@ -77,7 +83,70 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         raise NotImplementedError
 
     # -- public API ----------------------------------------------------------------------------
-    def fit(self, X: np.ndarray, y: np.ndarray) -> WindowClassifier:
+    def fit(self, X: np.ndarray, y: np.ndarray, calibration: str | None = None,
+            groups: np.ndarray | None = None, holdout: float = 0.25,
+            novelty_fpr: float = 0.05) -> WindowClassifier:
+        """Fit on windows ``X`` [n, T, C] and labels ``y``.
+
+        ``calibration`` ("temperature", "isotonic" or None) and a novelty threshold are fitted
+        on a held-out part of the training windows: a ``holdout`` share of each class's
+        ``groups`` (run ids; windows of one run stay together), or of its windows when a class
+        has a single group or no groups are given. The model is then fitted on the rest only.
+        With ``calibration=None`` and no ``groups`` the model uses every window, and the
+        novelty threshold (the score that a share ``novelty_fpr`` of known windows exceeds)
+        comes from the training windows, which makes it optimistic.
+        """
+        from classifiers import calibration as cal
+
+        if calibration is not None and calibration not in cal.CALIBRATIONS:
+            raise ValueError(f"unknown calibration {calibration!r}; allowed: "
+                             f"{list(cal.CALIBRATIONS)} or None")
+        if not 0 < holdout < 1 or not 0 < novelty_fpr < 1:
+            raise ValueError(f"holdout and novelty_fpr must be in (0, 1), got {holdout!r} and "
+                             f"{novelty_fpr!r}")
+        X_all, y_all = np.asarray(X), np.asarray(y)
+        if calibration is None and groups is None:
+            self._fit_plain(X_all, y_all)
+            self._fit_novelty(X_all, y_all, None, novelty_fpr)
+            self.calibration_ = None
+            return self
+        train, held = _holdout_split(y_all, groups, holdout, self.multilabel,
+                                     getattr(self, "random_state", None))
+        self._fit_plain(X_all[train], y_all[train])
+        if self.multilabel:
+            t_held = np.asarray(y_all[held], np.float64)
+        else:
+            t_held = np.searchsorted(self.classes_, y_all[held])
+        if calibration is not None:
+            p = self._predict_proba(self._check_X(X_all[held], fitting=False))
+            self._set_calibrator(cal.fit_calibrator(calibration, p, t_held, self.multilabel))
+        else:
+            self.calibration_ = None
+        self._fit_novelty(X_all[train], y_all[train], X_all[held], novelty_fpr)
+        return self
+
+    def calibrate(self, X: np.ndarray, y: np.ndarray, kind: str = "temperature"
+                  ) -> WindowClassifier:
+        """Calibrate a fitted model on a calibration set of its own classes."""
+        from classifiers import calibration as cal
+
+        if not hasattr(self, "classes_"):
+            raise ValueError(f"{type(self).__name__} is not fitted: call fit(X, y) first")
+        y = np.asarray(y)
+        if self.multilabel:
+            t = np.asarray(y, np.float64)
+        else:
+            lacking = sorted(set(np.unique(y).tolist()) - set(self.classes_.tolist()))
+            if lacking:
+                raise ValueError(f"calibration set has class(es) {lacking} the model lacks; "
+                                 f"its classes: {self.classes_.tolist()}")
+            t = np.searchsorted(self.classes_, y)
+        self.calibration_ = None  # calibrate the raw probabilities
+        p = self._predict_proba(self._check_X(X, fitting=False))
+        self._set_calibrator(cal.fit_calibrator(kind, p, t, self.multilabel))
+        return self
+
+    def _fit_plain(self, X: np.ndarray, y: np.ndarray) -> None:
         X = self._check_X(X, fitting=True)
         y = np.asarray(y)
         if y.shape[0] != X.shape[0]:
@@ -95,11 +164,84 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
                 raise ValueError(f"y must be 1-D class labels, got shape {y.shape}")
             self.classes_, y_fit = np.unique(y, return_inverse=True)
         self._fit(X, y_fit)
-        return self
 
     def predict_proba(self, X: np.ndarray) -> np.ndarray:
         X = self._check_X(X, fitting=False)
-        return self._predict_proba(X)
+        return self.calibrated(self._predict_proba(X))
+
+    # -- calibration and novelty ---------------------------------------------------------------
+    def _set_calibrator(self, c) -> None:
+        for key, value in c.state().items():
+            setattr(self, "calibration_" if key == "kind" else f"calibration_{key}_", value)
+        self.calibration_multilabel_ = bool(self.multilabel)
+        self._calibrator = c
+
+    def calibrated(self, proba: np.ndarray) -> np.ndarray:
+        """``proba`` through the fitted calibration map (unchanged when there is none)."""
+        if getattr(self, "calibration_", None) is None:
+            return proba
+        c = getattr(self, "_calibrator", None)
+        if c is None:  # loaded from a file: rebuild from the saved arrays
+            from classifiers.calibration import Calibrator
+
+            c = self._calibrator = Calibrator(
+                self.calibration_, bool(getattr(self, "calibration_multilabel_", False)),
+                getattr(self, "calibration_temperature_", None),
+                getattr(self, "calibration_iso_x_", None),
+                getattr(self, "calibration_iso_y_", None))
+        return c(proba)
+
+    def _fit_novelty(self, X_train: np.ndarray, y_train: np.ndarray, X_held: np.ndarray | None,
+                     fpr: float) -> None:
+        from classifiers.novelty import GaussianNovelty, threshold_at_fpr, window_features
+
+        if self.novelty_method not in ("mahalanobis", "max_softmax"):
+            raise ValueError(f"unknown novelty_method {self.novelty_method!r}; allowed: "
+                             "'mahalanobis', 'max_softmax'")
+        self._novelty_model = None
+        if self.novelty_method == "mahalanobis" and not self.multilabel:
+            Xs = self._check_X(X_train, fitting=False)
+            g = GaussianNovelty().fit(window_features(Xs), np.asarray(y_train))
+            for key, value in g.state().items():
+                setattr(self, f"novelty_{key}", value)
+            self._novelty_model = g
+        ref = X_train if X_held is None else X_held
+        self.novelty_threshold_ = threshold_at_fpr(self.novelty_score(ref), fpr)
+        self.novelty_fpr_ = float(fpr)
+        self.novelty_threshold_from_ = "training windows" if X_held is None else \
+            "held-out windows"
+
+    def novelty_score(self, X: np.ndarray) -> np.ndarray:
+        """How unlike every training class each window is (higher: less like any), ``[n]``."""
+        return self._novelty(self._check_X(X, fitting=False))
+
+    def _novelty(self, Xs: np.ndarray) -> np.ndarray:
+        """``novelty_score`` of windows already reduced to the method's inputs."""
+        from classifiers.novelty import GaussianNovelty, max_softmax_score, window_features
+
+        if hasattr(self, "novelty_centres_"):
+            g = getattr(self, "_novelty_model", None)
+            if g is None:
+                g = self._novelty_model = GaussianNovelty.from_state(
+                    {k: getattr(self, f"novelty_{k}") for k in
+                     ("mean_", "scale_", "centres_", "precision_")})
+            return g.score(window_features(Xs))
+        p = self.calibrated(self._predict_proba(Xs))
+        if self.multilabel:  # distance of each label from a sure 0 or 1, averaged
+            return np.mean(1.0 - np.abs(2.0 * p - 1.0), axis=1)
+        return max_softmax_score(p)
+
+    def predict_open(self, X: np.ndarray) -> np.ndarray:
+        """``predict``, with ``unknown_label`` where the novelty score is above the threshold
+        chosen at fit time (``novelty_fpr_`` of held-out known windows exceed it)."""
+        if self.multilabel:
+            raise ValueError(f"{type(self).__name__} is multi-label: predict_open names "
+                             "classes; use novelty_score")
+        if not hasattr(self, "novelty_threshold_"):
+            raise ValueError(f"{type(self).__name__} has no novelty threshold: fit it again")
+        labels = np.asarray(self.predict(X), dtype=object)
+        labels[self.novelty_score(X) > self.novelty_threshold_] = self.unknown_label
+        return labels
 
     def predict(self, X: np.ndarray) -> np.ndarray:
         proba = self.predict_proba(X)
@@ -187,6 +329,33 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
     def motor_mask(self) -> np.ndarray:
         """Boolean over ``used_channels_``: which inputs are motor channels."""
         return np.array([c in MOTOR_CHANNELS for c in self.used_channels_], dtype=bool)
+
+
+def _holdout_split(y: np.ndarray, groups: np.ndarray | None, share: float, multilabel: bool,
+                   seed) -> tuple[np.ndarray, np.ndarray]:
+    """Train and held-out window indices: ``share`` of each class's groups held out (at least
+    one, never all), or of its windows when it has one group or none are given."""
+    rng = np.random.default_rng(seed if isinstance(seed, int | np.integer) else 0)
+    n = len(y)
+    if groups is not None:
+        groups = np.asarray(groups)
+        if len(groups) != n:
+            raise ValueError(f"groups has {len(groups)} entries for {n} windows")
+    keys = np.zeros(n, np.int64) if multilabel else np.unique(y, return_inverse=True)[1]
+    held = np.zeros(n, bool)
+    for k in np.unique(keys):
+        idx = np.flatnonzero(keys == k)
+        gs = np.unique(groups[idx]) if groups is not None else np.zeros(0)
+        if len(gs) >= 2:
+            pick = rng.permutation(gs)[:max(1, min(len(gs) - 1, round(share * len(gs))))]
+            held[idx[np.isin(groups[idx], pick)]] = True
+        elif len(idx) >= 2:
+            held[idx[rng.permutation(len(idx))[:max(1, min(len(idx) - 1,
+                                                            round(share * len(idx))))]]] = True
+        else:
+            raise ValueError("every class needs at least 2 windows to hold some out for "
+                             f"calibration; class {k} has {len(idx)}")
+    return np.flatnonzero(~held), np.flatnonzero(held)
 
 
 def _to_json(value, where: str):

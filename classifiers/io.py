@@ -203,9 +203,15 @@ def _smoke_test(path: str, clf: WindowClassifier) -> None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             p = np.asarray(clf.predict_proba(X), dtype=float)
+            # the novelty detector and calibration, where fitted, must run on it too
+            s = np.asarray(clf.novelty_score(X), dtype=float) if hasattr(
+                clf, "novelty_threshold_") else np.zeros(2)
     except _RESTORE_ERRORS as err:
         raise ValueError(f"{path}: the model does not run on a {clf.window_samples_}-sample "
                          f"window of its {n} channels ({type(err).__name__}: {err})") from None
+    if s.shape != (2,) or not np.isfinite(s).all():
+        raise ValueError(f"{path}: the novelty detector gives {s.ravel()[:4]} for 2 windows; "
+                         "expected 2 finite scores")
     ok = p.shape == (2, k) and np.isfinite(p).all() and (p >= -1e-6).all() and \
         (p <= 1 + 1e-6).all() and (clf.multilabel or np.allclose(p.sum(axis=1), 1, atol=1e-3))
     if not ok:

@@ -107,11 +107,24 @@ class OnlineClassifier:
     newest sample (at the classifier's rate; the resampler adds ``resampler.delay_s``).
     ``reset()`` takes the classifier's ``window_predictor()`` if it has one: weights changed
     in place (further training) take effect at the next reset.
+
+    Each window's probabilities go through the classifier's calibration (when it has one).
+    ``bayes_switch`` (a probability per hop; see :mod:`classifiers.filters`) replaces the EMA
+    by an HMM forward filter over the classes. ``novelty=True`` (a classifier fitted with a
+    novelty threshold) appends an ``unknown`` entry: per window the novelty score above the
+    threshold is a flag, filtered like the classes (Bayes: a two-state filter that takes the
+    flag as evidence with the threshold's false-alarm rate and an assumed 90 % hit rate; EMA
+    otherwise); the known classes share the rest. ``raw_events`` keep each window's
+    calibrated probabilities before any filtering, so a filter can be replayed offline.
     """
+
+    #: assumed share of windows from unseen ground the novelty flag catches (Bayes evidence)
+    NOVELTY_HIT_RATE = 0.9
 
     def __init__(self, window_clf: WindowClassifier, stream_rate_hz: float,
                  stream_channels: Sequence[str], window_s: float | None = None,
-                 hop_s: float | None = None, smoothing: float = 0.0):
+                 hop_s: float | None = None, smoothing: float = 0.0,
+                 bayes_switch: float | None = None, novelty: bool = False):
         if not hasattr(window_clf, "window_samples_"):
             raise ValueError(f"{type(window_clf).__name__} is not fitted: call fit(X, y) first")
         self.clf = window_clf
@@ -141,6 +154,23 @@ class OnlineClassifier:
                              f" reads; stream channels: {list(self.channels)}")
         self._cols = np.array([self.channels.index(c) for c in needed], dtype=np.int64)
         self.classes = tuple(str(c) for c in window_clf.classes_)
+        if bayes_switch is not None and not (isinstance(bayes_switch, int | float)
+                                             and 0 <= bayes_switch < 1):
+            raise ValueError(f"bayes_switch must be a probability in [0, 1), got "
+                             f"{bayes_switch!r}")
+        if bayes_switch is not None and window_clf.multilabel:
+            raise ValueError("the Bayes filter is over classes; a multi-label method takes "
+                             "the EMA (smoothing)")
+        if novelty and not hasattr(window_clf, "novelty_threshold_"):
+            raise ValueError(f"{type(window_clf).__name__} has no novelty threshold (fit it "
+                             "with this version, e.g. fit(X, y, groups=runs)); novelty=False")
+        if novelty and window_clf.multilabel:
+            raise ValueError("novelty adds an 'unknown' class: not for a multi-label method")
+        self.bayes_switch = None if bayes_switch is None else float(bayes_switch)
+        self.novelty = bool(novelty)
+        self.n_known = len(self.classes)
+        if self.novelty:
+            self.classes = (*self.classes, window_clf.unknown_label)
         self.resampler = StreamResampler(self.sample_rate_hz, self.rate, len(needed))
         make_extractor = getattr(window_clf, "streaming_extractor", None)
         self._extractor = make_extractor(self.hop) if make_extractor else None
@@ -150,7 +180,7 @@ class OnlineClassifier:
         # pickled as its arguments (the one-window predictor may be a closure): a copy starts
         # afresh, like a pickled env (window_s None: the fitted window, checked at build)
         return (type(self), (self.clf, self.sample_rate_hz, self.channels, None, self.hop_s,
-                             self.smoothing))
+                             self.smoothing, self.bayes_switch, self.novelty))
 
     def reset(self) -> None:
         # a classifier may offer a faster one-window predictor bound to its current weights
@@ -167,45 +197,87 @@ class OnlineClassifier:
         self.belief_age_s = float("inf")
         self._last_end = None
         self.events: list[tuple[int, np.ndarray]] = []
+        self.raw_events: list[tuple[int, np.ndarray, float]] = []
+        if self.bayes_switch is not None:
+            from classifiers.filters import BayesFilter
+
+            self._filter = BayesFilter(self.n_known, self.bayes_switch)
+        self._known_post: np.ndarray | None = None
+        self._unknown = 0.0
+        self.entropy = float("nan")
 
     def update(self, samples: np.ndarray) -> np.ndarray | None:
         samples = np.asarray(samples, dtype=np.float64)
         if samples.ndim != 2 or samples.shape[1] != len(self.channels):
             raise ValueError(f"expected samples [n, {len(self.channels)}], got {samples.shape}")
         x = self._plan.apply(self.resampler.update(samples[:, self._cols]))
-        ends, proba = self._windows(x)
+        ends, proba, flags = self._windows(x)
         self._n += len(x)
-        self.events = []
-        for end, p in zip(ends, proba, strict=True):
-            if self.belief is None or self.smoothing == 0:
-                self.belief = p
-            else:
-                self.belief = self.smoothing * self.belief + (1 - self.smoothing) * p
+        self.events, self.raw_events = [], []
+        for end, p, flag in zip(ends, proba, flags, strict=True):
+            p = self.clf.calibrated(p[None])[0]
+            index = int(self.resampler.input_index(end))
+            self.raw_events.append((index, p.copy(), float(flag)))
+            self.belief = self._filtered(p, float(flag))
             self._last_end = int(end)
-            self.events.append((int(self.resampler.input_index(end)), self.belief.copy()))
+            self.events.append((index, self.belief.copy()))
         if self._last_end is not None:
             self.belief_age_s = (self._n - 1 - self._last_end) / self.rate
         return None if self.belief is None else self.belief.copy()
 
-    def _windows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Windows completed by the resampled block ``x``: end indices and probabilities."""
-        m = len(self.classes)
+    def _filtered(self, p: np.ndarray, flag: float) -> np.ndarray:
+        """The belief after one window's calibrated probabilities and novelty flag."""
+        if self.bayes_switch is None:  # EMA (smoothing 0: the newest window alone)
+            new = np.append(p, flag) if self.novelty else p
+            if self.belief is None or self.smoothing == 0:
+                self.entropy = _entropy(new)
+                return new
+            b = self.smoothing * self.belief + (1 - self.smoothing) * new
+            self.entropy = _entropy(b)
+            return b
+        post = self._filter.update(p)
+        self.entropy = self._filter.entropy()
+        if not self.novelty:
+            return post.copy()
+        s, hit, fa = self.bayes_switch, self.NOVELTY_HIT_RATE, self.clf.novelty_fpr_
+        u = (1 - s) * self._unknown + s * (1 - self._unknown)
+        lu, lk = (hit, fa) if flag else (1 - hit, 1 - fa)
+        self._unknown = u * lu / (u * lu + (1 - u) * lk)
+        return np.append((1 - self._unknown) * post, self._unknown)
+
+    def _windows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Windows completed by the resampled block ``x``: end indices, raw probabilities and
+        novelty flags (0 without novelty)."""
+        m = self.n_known
+        buf = idx = None
+        if self._extractor is None or self.novelty:
+            buf = np.concatenate([self._tail, x])  # the last window - 1 samples, then the new
+            start0 = self._n - len(self._tail)  # global index of buf[0]
+            self._tail = buf[max(len(buf) - (self.window - 1), 0):]
         if self._extractor is not None:
             ends, feats = self._extractor.update(x)
             # one window at a time: a matrix product's rounding depends on its batch size
-            proba = [self.clf.proba_from_streaming(f[None])[0] for f in feats]
-            return ends, np.array(proba).reshape(len(ends), m)
-        buf = np.concatenate([self._tail, x])  # the last window - 1 samples, then the new ones
-        start0 = self._n - len(self._tail)  # global index of buf[0]
-        self._tail = buf[max(len(buf) - (self.window - 1), 0):]
-        first = max(self.window - 1, self._n)
-        first += (-(first - (self.window - 1))) % self.hop
-        ends = np.arange(first, self._n + len(x), self.hop)
-        if len(ends) == 0:
-            return ends, np.zeros((0, m))
-        idx = (ends - start0)[:, None] + np.arange(-self.window + 1, 1)[None]
-        proba = [self._predict_one(buf[i]) for i in idx]
-        return ends, np.array(proba).reshape(len(ends), m)
+            proba = np.array([self.clf.proba_from_streaming(f[None])[0] for f in feats])
+        else:
+            first = max(self.window - 1, self._n)
+            first += (-(first - (self.window - 1))) % self.hop
+            ends = np.arange(first, self._n + len(x), self.hop)
+            idx = (ends - start0)[:, None] + np.arange(-self.window + 1, 1)[None]
+            proba = np.array([self._predict_one(buf[i]) for i in idx])
+        proba = proba.reshape(len(ends), m)
+        flags = np.zeros(len(ends))
+        if self.novelty and len(ends):
+            if idx is None:
+                idx = (np.asarray(ends) - start0)[:, None] + np.arange(-self.window + 1, 1)[None]
+            scores = self.clf._novelty(buf[idx])
+            flags = (scores > self.clf.novelty_threshold_).astype(float)
+        return ends, proba, flags
+
+
+def _entropy(p: np.ndarray) -> float:
+    q = np.asarray(p, np.float64)
+    q = q[q > 0] / max(float(q.sum()), 1e-300)
+    return float(-(q * np.log(q)).sum())
 
 
 def run_offline(online: OnlineClassifier, stream: np.ndarray,

@@ -96,8 +96,8 @@ def test_classifier_in_loop_equals_offline(model_path: str) -> None:
         ends.extend(e for e, _ in env.online.events)
     stream = np.concatenate(stream)
     clf = io.load(model_path)
-    offline = run_offline(OnlineClassifier(clf, env.rate_hz, env.env_channels, hop_s=0.1),
-                          stream)
+    offline = run_offline(OnlineClassifier(clf, env.rate_hz, env.env_channels, hop_s=0.1,
+                                           novelty=env.online.novelty), stream)
     assert [e for e, _ in offline] == ends and len(ends) > 10
     fs = env.unwrapped.frame_skip
     # the belief lists the classes in the oracle's order (the layout's first), by name

@@ -195,7 +195,8 @@ def _variant(models, tmp_path, name: str, checksum: str, edit) -> Path:
 
 def _first_weight(arrays: dict) -> str:
     """The largest float tensor: a weight matrix every prediction reads."""
-    return max((k for k, v in arrays.items() if v.dtype.kind == "f"), key=lambda k: arrays[k].size)
+    return max((k for k, v in arrays.items() if v.dtype.kind == "f"
+                and not k.startswith(("novelty_", "calibration_"))), key=lambda k: arrays[k].size)
 
 
 MODEL_EDITS = {

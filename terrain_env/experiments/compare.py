@@ -152,8 +152,10 @@ class ScriptedController:
 
             self.sched = GaitScheduler(blind=blind)
             names = self.wrapper.belief_classes if self.wrapper else ()
+            # an 'unknown' entry (a classifier's novelty) has no label vector: the safe gait
             self._labels = None if self.wrapper is None or self.wrapper.multilabel else \
-                np.stack([get_material(c).label_vector for c in names]) if names else None
+                np.stack([get_material(c).label_vector if c != "unknown" else
+                          np.full(len(LABEL_NAMES), np.nan) for c in names]) if names else None
         self.blind = blind
 
     def act(self, obs: np.ndarray, info: dict) -> np.ndarray:
@@ -163,9 +165,12 @@ class ScriptedController:
             from terrain_env.robots.rover import MAX_SPEED
 
             return np.array([self.sched.speed(belief) / MAX_SPEED, 0.0], np.float32)
+        unknown = False
         if belief is not None and self._labels is not None:
-            belief = self._labels[int(np.argmax(belief))]
-        return self.sched.action(info["command"], belief)
+            top = int(np.argmax(belief))
+            unknown = bool(np.isnan(self._labels[top]).all())
+            belief = self._labels[top]
+        return self.sched.action(info["command"], belief, unknown=unknown)
 
 
 class ModelController:

@@ -41,6 +41,7 @@ import numpy as np
 from gymnasium import spaces
 
 from classifiers.base import LABEL_NAMES, OnlineTerrainClassifier, WindowClassifier
+from classifiers.filters import switch_probability
 from classifiers.online import OnlineClassifier
 from terrain_env.utils.checks import check_int, check_real, check_str, is_real
 from terrain_env.wrappers.fields import observation_structure
@@ -77,6 +78,34 @@ def _check_args(classes, window_s, hop_s, smoothing, torch_threads) -> None:
             raise ValueError(f"classes must be distinct, got {list(classes)}")
 
 
+def _check_filter(filter, smoothing, patch_m, speed_mps, novelty) -> str:
+    """The filter's name, with its settings checked (None: "ema" if smoothing else "none")."""
+    from classifiers.filters import FILTERS
+
+    if filter is None:
+        filter = "ema" if smoothing else "none"
+    if filter not in FILTERS:
+        raise ValueError(f"unknown filter {filter!r}; allowed: {list(FILTERS)} or None")
+    if filter != "ema" and smoothing:
+        raise ValueError(f"smoothing={smoothing!r} is the EMA's weight; filter={filter!r} "
+                         "takes none")
+    if patch_m is not None:
+        check_real("patch_m", patch_m, 0.0, strict=True)
+    check_real("speed_mps", speed_mps, 0.0, strict=True)
+    if not isinstance(novelty, bool):
+        raise ValueError(f"novelty must be True or False, got {novelty!r}")
+    return filter
+
+
+def _patch_length(layout) -> float:
+    """Typical length of one terrain patch along the course: stripes' mean length, else the
+    tile size (the Bayes filter's persistence)."""
+    p = layout.params
+    if layout.kind == "stripes":
+        return float(np.mean(np.atleast_1d(p["length_m"])))
+    return float(p.get("tile_m", 2.0))
+
+
 class TerrainBelief(gym.Wrapper):
     """Append a terrain belief from ``source`` to a Box (or Dict) observation.
 
@@ -88,22 +117,39 @@ class TerrainBelief(gym.Wrapper):
     weight of the previous belief in [0, 1); per window for a window classifier, per step for a
     protocol object),
     ``torch_threads`` (threads for a torch model; 1 so vector-env workers do not oversubscribe).
+    ``filter``: ``"none"`` (each window alone), ``"ema"`` (``smoothing``) or ``"bayes"`` (an
+    HMM forward filter over the classes, :mod:`classifiers.filters`, whose chance of a border
+    between windows is ``1 - exp(-hop_s x speed_mps / patch_m)``: ``patch_m`` defaults to the
+    layout's stripe or tile length, ``speed_mps`` to 1 m/s); None picks "ema" when
+    ``smoothing`` > 0, else "none". ``novelty=True`` (a classifier fitted with a novelty
+    threshold, naming classes) appends an ``unknown`` entry; off by default, so a belief keeps
+    the shape a controller or agent was built for. ``info`` gains
+    ``belief_entropy`` with a classifier (nats, of the filtered belief; None before the first
+window).
     ``cautious`` fallbacks belong to the controller, not here.
     """
 
     def __init__(self, env: gym.Env, source: str | os.PathLike | WindowClassifier |
                  OnlineTerrainClassifier = "none", classes: Sequence[str] | None = None,
                  window_s: float | None = None, hop_s: float | None = None,
-                 smoothing: float = 0.0, torch_threads: int | None = 1):
+                 smoothing: float = 0.0, torch_threads: int | None = 1,
+                 filter: str | None = None, patch_m: float | None = None,
+                 speed_mps: float = 1.0, novelty: bool = False):
         super().__init__(env)
         self._args = {"source": source, "classes": classes, "window_s": window_s,
-                      "hop_s": hop_s, "smoothing": smoothing, "torch_threads": torch_threads}
+                      "hop_s": hop_s, "smoothing": smoothing, "torch_threads": torch_threads,
+                      "filter": filter, "patch_m": patch_m, "speed_mps": speed_mps,
+                      "novelty": novelty}
         base = env.unwrapped
         self.rate_hz = float(base.sensor_rate_hz)
         self.env_channels = tuple(base.sensor_channels)
         self.layout_classes = tuple(base.layout.materials)
         _check_args(classes, window_s, hop_s, smoothing, torch_threads)
         self.smoothing = float(smoothing)
+        self.filter = _check_filter(filter, smoothing, patch_m, speed_mps, novelty)
+        self._patch_m = float(patch_m) if patch_m is not None else _patch_length(base.layout)
+        self._speed = float(speed_mps)
+        self._novelty = novelty
         self.online: OnlineTerrainClassifier | None = None
         self._cols: np.ndarray | None = None
         self._perm: np.ndarray | None = None  # classifier order -> belief_classes order
@@ -154,10 +200,16 @@ class TerrainBelief(gym.Wrapper):
         if isinstance(source, WindowClassifier):
             smooth, self.smoothing = self.smoothing, 0.0  # the online classifier smooths
             # hop_s None: the classifier's default_hop_s (its paper's stride; 0.05 s by default)
+            hop = float(hop_s if hop_s is not None else getattr(source, "default_hop_s", 0.05))
+            switch = switch_probability(hop, self._patch_m, self._speed) \
+                if self.filter == "bayes" else None
             online = OnlineClassifier(source, self.rate_hz, self.env_channels, window_s, hop_s,
-                                      smooth)  # raises on missing channels
+                                      smooth, switch, self._novelty)  # raises on missing channels
             self._prepare_torch(source, torch_threads)
         elif isinstance(source, OnlineTerrainClassifier):
+            if self.filter == "bayes" or self._novelty:
+                raise ValueError("filter='bayes' and novelty apply to a window classifier; an "
+                                 "online classifier object filters itself")
             if window_s is not None or hop_s is not None:
                 raise ValueError("window_s/hop_s cannot be changed on an online classifier "
                                  "object; set them when building it")
@@ -278,6 +330,9 @@ class TerrainBelief(gym.Wrapper):
         if self.mode == "none":
             info.update(belief=None, belief_age_s=float("inf"), belief_correct=None)
             return obs
+        if self.mode == "classifier":
+            info["belief_entropy"] = getattr(self.online, "entropy", None) \
+                if self._has_belief else None
         info.update(belief=self.belief.copy(), belief_age_s=self.belief_age_s,
                     belief_correct=self._correct(info))
         if isinstance(obs, dict):

@@ -1,0 +1,126 @@
+"""Calibrated fits, novelty and the Bayes filter through real classifiers and the online loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import classifiers
+from classifiers import io
+from classifiers.filters import BayesFilter, replay
+from classifiers.online import OnlineClassifier, run_offline
+
+CHANNELS = ["acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z"]
+RATE = 100.0
+
+
+def _toy(n_per: int = 60, freqs=(5.0, 12.0, 20.0, 33.0), seed: int = 0):
+    """Windows of noisy vibration, one dominant frequency per class, 6 runs per class."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(50) / RATE
+    X, y, g = [], [], []
+    for k, f in enumerate(freqs):
+        for i in range(n_per):
+            amp = 1.0 + 0.2 * rng.standard_normal(6)
+            w = amp * np.sin(2 * np.pi * f * t[:, None] + rng.uniform(0, 6.3, 6))
+            X.append(w + 0.8 * rng.standard_normal((50, 6)))
+            y.append(f"c{k}")
+            g.append(f"c{k}/run{i % 6}")
+    return np.array(X), np.array(y), np.array(g)
+
+
+@pytest.mark.parametrize("method", ["svm-fft", "sarcevic2023", "bai2019"])
+def test_novelty_is_higher_on_a_class_left_out(method: str) -> None:
+    from classifiers.novelty import auroc
+
+    X, y, g = _toy()
+    known = y != "c3"
+    clf = classifiers.make(method, sample_rate_hz=RATE, channels=CHANNELS,
+                           **getattr(classifiers.get_class(method), "test_params", {}))
+    clf.fit(X[known], y[known], groups=g[known])
+    s_known = clf.novelty_score(X[known][::3])
+    s_novel = clf.novelty_score(X[~known])
+    assert auroc(s_known, s_novel) > 0.9
+    assert clf.novelty_threshold_from_ == "held-out windows"
+    opened = clf.predict_open(X[~known])
+    assert np.mean(opened == "unknown") > 0.5
+    assert set(clf.predict(X[~known])) <= set(clf.classes_)  # predict keeps to classes_
+
+
+def test_calibrated_fit_saves_loads_and_lowers_held_out_nll(tmp_path) -> None:
+    from classifiers.calibration import negative_log_likelihood
+
+    X, y, g = _toy(seed=1)
+    Xt, yt, _ = _toy(n_per=30, seed=2)
+    params = classifiers.get_class("sarcevic2023").test_params
+    raw = classifiers.make("sarcevic2023", sample_rate_hz=RATE, channels=CHANNELS, **params)
+    cal = classifiers.make("sarcevic2023", sample_rate_hz=RATE, channels=CHANNELS, **params)
+    raw.fit(X, y, groups=g)
+    cal.fit(X, y, calibration="temperature", groups=g)
+    idx = np.searchsorted(cal.classes_, yt)
+    assert cal.calibration_ == "temperature"
+    assert negative_log_likelihood(cal.predict_proba(Xt), idx) <= \
+        negative_log_likelihood(raw.predict_proba(Xt), idx) + 1e-9
+    path = tmp_path / "cal.safetensors"
+    io.save(cal, path)
+    back = io.load(path)
+    np.testing.assert_array_equal(back.predict_proba(Xt), cal.predict_proba(Xt))
+    np.testing.assert_array_equal(back.novelty_score(Xt), cal.novelty_score(Xt))
+
+
+def test_bad_calibration_and_filter_input() -> None:
+    X, y, g = _toy(n_per=12)
+    clf = classifiers.make("svm-fft", sample_rate_hz=RATE, channels=CHANNELS)
+    with pytest.raises(ValueError, match="unknown calibration 'plat'"):
+        clf.fit(X, y, calibration="plat")
+    clf.fit(X, y)
+    with pytest.raises(ValueError, match=r"class\(es\) \['zz'\] the model lacks"):
+        clf.calibrate(X[:4], np.array(["c0", "c1", "zz", "c2"]))
+    with pytest.raises(ValueError, match="bayes_switch must be a probability"):
+        OnlineClassifier(clf, RATE, CHANNELS, bayes_switch=1.5)
+
+
+@pytest.mark.parametrize("method", ["svm-fft", "sarcevic2023"])
+def test_online_filtered_beliefs_equal_an_offline_replay(method: str) -> None:
+    X, y, g = _toy(n_per=24, seed=3)
+    clf = classifiers.make(method, sample_rate_hz=RATE, channels=CHANNELS,
+                           **getattr(classifiers.get_class(method), "test_params", {}))
+    clf.fit(X, y, calibration="temperature", groups=g)
+    stream = np.concatenate([X[y == "c0"][:4].reshape(-1, 6), X[y == "c2"][:4].reshape(-1, 6)])
+    online = OnlineClassifier(clf, RATE, CHANNELS, hop_s=0.05, bayes_switch=0.05)
+    raw = []
+    online.reset()
+    for i in range(0, len(stream), 7):  # odd chunks: the state carries across updates
+        online.update(stream[i:i + 7])
+        raw.extend(p for _, p, _ in online.raw_events)
+    events = run_offline(online, stream)
+    replayed = replay(BayesFilter(len(clf.classes_), 0.05), np.array(raw))
+    np.testing.assert_allclose(np.array([b for _, b in events]), replayed, rtol=0, atol=1e-12)
+    with_unknown = OnlineClassifier(clf, RATE, CHANNELS, hop_s=0.05, bayes_switch=0.05,
+                                    novelty=True)
+    assert with_unknown.classes[-1] == "unknown"
+    out = run_offline(with_unknown, stream)
+    assert all(np.isclose(b.sum(), 1.0) and len(b) == 5 for _, b in out)
+
+
+def test_bayes_belief_in_the_loop_with_an_unknown_entry() -> None:
+    from terrain_env.envs import RoverEnv
+    from terrain_env.wrappers import TerrainBelief
+
+    X, y, g = _toy(n_per=24, seed=4)
+    clf = classifiers.make("svm-fft", sample_rate_hz=RATE, channels=CHANNELS)
+    clf.fit(X, y, calibration="temperature", groups=g)
+    layout = {"kind": "stripes", "materials": ["concrete", "sand"], "length_m": 2.0}
+    env = TerrainBelief(RoverEnv(layout=layout), clf, filter="bayes", novelty=True)
+    assert env.belief_classes[-1] == "unknown" and env.filter == "bayes"
+    assert env.observation_structure["belief"].stop == env.observation_space.shape[0]
+    env.reset(seed=0)
+    for _ in range(40):
+        obs, *_, info = env.step(np.array([0.5, 0.0], np.float32))
+    assert np.isclose(info["belief"].sum(), 1.0) and 0 <= info["belief_entropy"] <= np.log(5)
+    blind_to_novelty = TerrainBelief(RoverEnv(layout=layout), clf, filter="ema", smoothing=0.5)
+    assert "unknown" not in blind_to_novelty.belief_classes
+    with pytest.raises(ValueError, match="unknown filter 'kalman'"):
+        TerrainBelief(RoverEnv(layout=layout), clf, filter="kalman")
+    with pytest.raises(ValueError, match="smoothing=0.5 is the EMA's weight"):
+        TerrainBelief(RoverEnv(layout=layout), clf, filter="bayes", smoothing=0.5)
