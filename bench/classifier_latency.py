@@ -11,6 +11,12 @@ Numbers: docs/results/2026-12-13-classifier-latency.md.
 * fusion2025: one 0.5 s, 50 Hz window of 24 channels (acc, gyro, foot velocities, command)
   through ``predict_proba``, with the small heatmap backbone and with the default ResNet-18
   (untrained weights: the time does not depend on them).
+* tcn: one 1.7 s, 100 Hz BorealTC window (acc + gyro, + the eight motor channels) through
+  ``predict_proba``, default size (the time does not depend on the weights).
+* ``--loop``: the rover with a ``sarcevic2023`` belief in the loop, IMU only and IMU + motor
+  channels, against bare physics (``bench/env_step.py``'s method; needs MuJoCo). The models
+  are fitted on a short rover recording made here (0.5 s windows, as BENCHMARKS.md's belief
+  row).
 """
 
 from __future__ import annotations
@@ -125,9 +131,87 @@ def bench_fusion(repeats: int = 200) -> dict:
     return out
 
 
+def bench_tcn(repeats: int = 300) -> dict:
+    from classifiers.features.motor import MOTOR_BASE, MOTOR_CHANNELS
+
+    chans = IMU + MOTOR_BASE
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(32, 170, len(chans)))
+    y = np.repeat(["a", "b"], 16)
+    out = {}
+    for label, motor in (("imu", None), ("imu+motor", MOTOR_CHANNELS)):
+        clf = classifiers.make("tcn", sample_rate_hz=100.0, channels=chans, motor_channels=motor,
+                               epochs=1, n_threads=1, random_state=0).fit(X, y)
+        one = X[:1]
+        clf.predict_proba(one)
+        t = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            clf.predict_proba(one)
+            t.append(time.perf_counter() - t0)
+        out[f"tcn_{label}_predict_proba_ms_per_window"] = 1e3 * float(np.median(t))
+        out[f"tcn_{label}_predict_proba_ms_per_window_batch32"] = (
+            1e3 * best_of(lambda c=clf: c.predict_proba(X)) / len(X))
+        out[f"tcn_{label}_parameters"] = int(clf.n_parameters_)
+    return out
+
+
+def bench_motor_loop(steps: int = 1500, repeats: int = 3) -> dict:
+    """env.step / bare physics with a sarcevic2023 belief (IMU, IMU + motor) on the rover."""
+    import importlib.util
+    import tempfile
+
+    import gymnasium as gym
+
+    from classifiers import io
+    from classifiers.evaluate import train_on_dataset
+    from classifiers.features.motor import MOTOR_CHANNELS
+    from terrain_env.experiments.collect import collect
+
+    spec = importlib.util.spec_from_file_location("env_step", Path(__file__).with_name(
+        "env_step.py"))
+    env_step = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(env_step)
+    act = lambda i: np.array([0.5, 0.0], np.float32)  # noqa: E731
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        data = collect("rover", "sarcevic2023", speeds=[0.6, 1.4], runs=1, seconds=20,
+                       out=Path(tmp) / "rover.h5", seed=0, progress=False)
+        params = {"hidden_sizes": (10,), "restarts": 1, "max_epochs": 30}
+        cases = {"none": None, "imu": params, "imu+motor": {**params,
+                                                            "motor_channels": MOTOR_CHANNELS}}
+        for label, p in cases.items():
+            belief = None
+            if p is not None:
+                clf, _ = train_on_dataset("sarcevic2023", data, window_s=0.5, params=p)
+                belief = str(Path(tmp) / f"{label}.safetensors")
+                io.save(clf, belief)
+                out[f"loop_{label}_channels"] = len(clf.used_channels_)
+            r = env_step.bench_env(
+                lambda b=belief: gym.make("terrain_env/Rover-v0", layout="sarcevic2023",
+                                          belief=b), act, steps, repeats)
+            out[f"loop_{label}_env_step_us"] = r["env_step_us"]
+            out[f"loop_{label}_bare_us"] = r["bare_us"]
+            out[f"loop_{label}_ratio"] = r["ratio"]
+    return out
+
+
 def main() -> None:
-    results = {"cpu": cpu_model(), "threads": 1, "numpy": np.__version__,
-               **bench_sarcevic(), **bench_bai(), **bench_fusion()}
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--loop", action="store_true", help="also the rover with a belief in the "
+                    "loop, IMU only and IMU + motor (needs MuJoCo; about a minute)")
+    ap.add_argument("--only", nargs="+", choices=("sarcevic", "bai", "fusion", "tcn"),
+                    default=("sarcevic", "bai", "fusion", "tcn"))
+    args = ap.parse_args()
+    benches = {"sarcevic": bench_sarcevic, "bai": bench_bai, "fusion": bench_fusion,
+               "tcn": bench_tcn}
+    results = {"cpu": cpu_model(), "threads": 1, "numpy": np.__version__}
+    for name in args.only:
+        results.update(benches[name]())
+    if args.loop:
+        results.update(bench_motor_loop())
     print(json.dumps(results, indent=1))
 
 

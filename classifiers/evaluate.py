@@ -20,7 +20,8 @@ from classifiers.data import group_split, load_dataset, make_windows
 from classifiers.features.motor import MOTOR_CHANNELS
 
 # parameters used on BorealTC (100 Hz, 1.7 s windows): chosen for speed on 2 CPU cores, never on
-# test folds. The torch methods train on 6000 evenly spaced windows (about one every 0.5 s).
+# test folds. cnn1d trains on 6000 evenly spaced windows (about one every 0.5 s), tcn on 12000
+# (as the SVMs); tcn's epochs are chosen per fold on an inner split (BOREALTC_TUNING).
 BOREALTC_METHODS: dict[str, dict] = {
     "bai2019": {"n_fft": 170, "epochs": 30},
     "sarcevic2023": {"hidden_sizes": (10, 20, 40), "restarts": 2, "max_epochs": 100},
@@ -28,9 +29,11 @@ BOREALTC_METHODS: dict[str, dict] = {
     "rf-tdf": {},
     "tdf-svm": {"max_train_windows": 12000},
     "cnn1d": {"epochs": 15, "max_train_windows": 6000, "n_threads": 1},
-    "tcn": {"epochs": 20, "max_train_windows": 6000, "n_threads": 1},
+    "tcn": {"max_train_windows": 12000, "n_threads": 1},
 }
 CHANNEL_SETS = ("imu", "imu+motor")
+#: grids searched per fold on an inner split of the training fold (``evaluate_borealtc(tune=)``)
+BOREALTC_TUNING: dict[str, dict[str, list]] = {"tcn": {"epochs": [10, 20, 40]}}
 
 
 def metrics(y_true: np.ndarray, proba: np.ndarray, classes: Sequence[str],

@@ -17,11 +17,11 @@ CHANNELS = IMU + FEET + MOTOR_BASE
 N, T = 60, 25
 
 
-def motor_dataset(seed: int = 0):
+def motor_dataset(seed: int = 0, n: int = N):
     """Three classes that differ only in their motor current level: IMU channels are noise."""
     rng = np.random.default_rng(seed)
-    cls = np.arange(N) % 3
-    X = rng.normal(scale=0.3, size=(N, T, len(CHANNELS)))
+    cls = np.arange(n) % 3
+    X = rng.normal(scale=0.3, size=(n, T, len(CHANNELS)))
     X[:, :, 2] += 9.8
     cur = CHANNELS.index("curL")
     X[:, :, cur] += 4.0 * cls[:, None]
@@ -65,7 +65,7 @@ def test_every_method_fits_and_predicts_with_motor_channels(name, tmp_path):
 
 @pytest.mark.parametrize("name", ["svm-fft", "rf-tdf", "sarcevic2023", "tcn"])
 def test_motor_channels_carry_the_class(name):
-    X, y = motor_dataset()
+    X, y = motor_dataset(n=150)
     longer = {"tcn": {"epochs": 30},
               "sarcevic2023": {"max_epochs": 300, "hidden_sizes": (8,), "restarts": 3}}
     clf = build(name, **longer.get(name, {})).fit(X, y)

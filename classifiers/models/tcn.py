@@ -1,14 +1,23 @@
-"""``tcn``: a compact temporal convolutional network over raw windows (IMU, optionally motor).
+"""``tcn``: a compact temporal convolutional network over a window's spectrogram (or its raw
+samples), IMU and optionally motor channels.
 
 Why a TCN: it runs on a CPU in well under a millisecond per window, installs with torch alone
 (Mamba's selective scan needs CUDA kernels), and dilated convolutions see the whole 1.7 s window
-with few weights. Layout: a strided stem convolution (halves the rate), residual blocks of two
-dilated convolutions each (dilations 1, 2, 4, 8 by default: the receptive field covers the
-window), then mean and max pooling over time into a linear output. The convolutions are
-non-causal: a window is classified once it is complete, so the future inside it is known.
+with few weights. Layout: the window becomes a sequence of frames - by default the log
+magnitude spectra of Hann-windowed 0.32 s frames every 0.08 s of each IMU channel (mean removed:
+blind to tilt and bias, as the BorealTC paper's spectrogram CNN), beside each frame's mean of
+every motor channel (its load); with ``frontend="raw"`` the samples themselves - then a stem
+convolution (stride ``stem_stride``), residual blocks of two dilated convolutions each, and
+mean and max pooling over time into a linear output. The convolutions are non-causal: a window
+is classified once it is complete. Trained with Adam and a cosine learning-rate decay.
 
-Motor channels (``motor_channels``) enter as extra input channels on the IMU clock (zero-order
-held, see :mod:`classifiers.borealtc`), standardised like the IMU ones.
+Design (a choice made on results, not tuned on test folds): on an inner split of BorealTC's
+run-held-out fold 0 training runs (seed 10000), the raw-sample TCN reached 65-70 % and the
+spectrogram TCN 82-87 % (three seeds), so the spectrogram is the default. See
+docs/results/2026-12-15-classifiers-borealtc.md.
+
+Motor channels (``motor_channels``) are read on the IMU clock (zero-order held by
+:mod:`classifiers.borealtc`), standardised like the IMU ones.
 """
 
 from __future__ import annotations
@@ -16,12 +25,35 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import ClassVar
 
+import numpy as np
 import torch
 from torch import nn
 
 from classifiers.base import register
 from classifiers.models.deep import IMU_CHANNELS
 from classifiers.models.torch_base import TorchWindowClassifier
+
+FRONTENDS = ("raw", "spectrogram")
+
+
+def log_spectrogram(X: np.ndarray, frame: int, hop: int) -> np.ndarray:
+    """Windows ``[n, T, C]`` -> log magnitude spectra of Hann-windowed, mean-removed frames
+    ``[n, frames, C * (frame // 2 + 1)]`` (channel-major): the vibration content over time,
+    blind to the sensor's tilt and bias, as the spectrogram CNN of the BorealTC paper."""
+    n, T, C = X.shape
+    if not 2 <= frame <= T or hop < 1:
+        raise ValueError(f"need 2 <= frame <= {T} samples and hop >= 1, got {frame}, {hop}")
+    starts = np.arange(0, T - frame + 1, hop)
+    seg = X[:, starts[:, None] + np.arange(frame)[None], :]  # [n, F, frame, C]
+    seg = seg - seg.mean(axis=2, keepdims=True)
+    mag = np.abs(np.fft.rfft(seg * np.hanning(frame)[None, None, :, None], axis=2))
+    return np.log1p(mag).transpose(0, 1, 3, 2).reshape(n, len(starts), -1)
+
+
+def frame_means(X: np.ndarray, frame: int, hop: int) -> np.ndarray:
+    """``[n, T, M] -> [n, frames, M]``: each frame's mean (the motor load over time)."""
+    starts = np.arange(0, X.shape[1] - frame + 1, hop)
+    return np.stack([X[:, s : s + frame].mean(axis=1) for s in starts], axis=1)
 
 
 class _Block(nn.Module):
@@ -67,8 +99,12 @@ class TCNNet(nn.Module):
 
 @register("tcn")
 class TCNClassifier(TorchWindowClassifier):
-    """Compact dilated residual TCN on standardised raw windows (acc + gyro by default);
-    ``max_train_windows``: train on that many evenly spaced windows (None: all)."""
+    """Compact dilated residual TCN on a window's spectrogram frames (acc + gyro by default).
+
+    ``frontend``: ``"spectrogram"`` (frames of ``frame_s`` every ``frame_hop_s``) or ``"raw"``
+    (samples; ``center`` removes each window's IMU means); ``max_train_windows``: train on that
+    many evenly spaced windows (None: all); ``schedule``: ``"cosine"`` or ``"constant"``.
+    """
 
     default_channels = IMU_CHANNELS
     test_params: ClassVar[dict] = {"epochs": 2, "widths": (8, 8), "dilations": (1, 2),
@@ -77,15 +113,22 @@ class TCNClassifier(TorchWindowClassifier):
     def __init__(self, sample_rate_hz: float = 100.0, channels: Sequence[str] = (),
                  input_channels: Sequence[str] | None = None,
                  motor_channels: Sequence[str] | None = None,
-                 widths: Sequence[int] = (32, 32, 48, 48), dilations: Sequence[int] = (1, 2, 4, 8),
-                 kernel_size: int = 5, stem_stride: int = 2, dropout: float = 0.1,
+                 widths: Sequence[int] = (32, 32, 48), dilations: Sequence[int] = (1, 2, 4),
+                 kernel_size: int = 3, stem_stride: int = 1, dropout: float = 0.1,
                  epochs: int = 20, batch_size: int = 64, lr: float = 2e-3,
                  weight_decay: float = 1e-4, random_state: int | None = None,
-                 n_threads: int | None = None, max_train_windows: int | None = None):
+                 n_threads: int | None = None, max_train_windows: int | None = None,
+                 frontend: str = "spectrogram", frame_s: float = 0.32, frame_hop_s: float = 0.08,
+                 center: bool = True, schedule: str = "cosine"):
         super().__init__(sample_rate_hz=sample_rate_hz, channels=channels)
         self.input_channels = input_channels
         self.motor_channels = motor_channels
         self.max_train_windows = max_train_windows
+        self.center = center
+        self.frontend = frontend
+        self.frame_s = frame_s
+        self.frame_hop_s = frame_hop_s
+        self.schedule = schedule
         self.widths = widths
         self.dilations = dilations
         self.kernel_size = kernel_size
@@ -97,6 +140,40 @@ class TCNClassifier(TorchWindowClassifier):
         self.weight_decay = weight_decay
         self.random_state = random_state
         self.n_threads = n_threads
+
+    def _torch_params(self) -> dict:
+        return {**super()._torch_params(), "schedule": self.schedule}
+
+    def _features(self, X: np.ndarray) -> np.ndarray:
+        """Network input before standardisation: the raw window (with ``center``, its IMU
+        channels minus their window mean: the mean holds the sensor's tilt and biases, which
+        differ from run to run more than from terrain to terrain), or with
+        ``frontend="spectrogram"`` the IMU channels' log spectra frame by frame and the motor
+        channels' frame means. Motor channels always keep their level (the load)."""
+        if self.frontend not in FRONTENDS:
+            raise ValueError(f"frontend must be one of {FRONTENDS}, got {self.frontend!r}")
+        imu = ~self.motor_mask()
+        if self.frontend == "spectrogram":
+            frame = int(round(self.frame_s * self.sample_rate_hz))
+            hop = max(1, int(round(self.frame_hop_s * self.sample_rate_hz)))
+            parts = [log_spectrogram(X[..., imu], frame, hop)]
+            if not imu.all():
+                parts.append(frame_means(X[..., ~imu], frame, hop))
+            return np.concatenate(parts, axis=2)
+        if not self.center:
+            return X
+        X = X.copy()
+        X[..., imu] -= X[..., imu].mean(axis=1, keepdims=True)
+        return X
+
+    def _fit_normaliser(self, X: np.ndarray) -> None:
+        super()._fit_normaliser(self._features(X))
+
+    def _inputs(self, X: np.ndarray) -> list[torch.Tensor]:
+        return super()._inputs(self._features(X))
+
+    def _module_args(self) -> tuple[int, int, int]:
+        return len(self.mean_), self.window_samples_, len(self.classes_)
 
     def _build_module(self, n_channels: int, n_samples: int, n_outputs: int) -> nn.Module:
         widths, dilations = list(self.widths), list(self.dilations)

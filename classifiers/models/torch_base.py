@@ -5,6 +5,7 @@ only builds its ``nn.Module`` (``deep``, ``tcn``, ``fusion``)."""
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Iterator, Sequence
 from typing import ClassVar
 
@@ -16,6 +17,7 @@ from classifiers.base import WindowClassifier, evenly_spaced, require
 from classifiers.features.motor import MOTOR_CHANNELS
 
 LABEL_UPDATES = ("joint", "separate")
+SCHEDULES = ("constant", "cosine")
 
 
 # -- losses -------------------------------------------------------------------------------------
@@ -79,8 +81,12 @@ def train_module(
     lr: float = 1e-3,
     weight_decay: float = 0.0,
     seed: int = 0,
+    schedule: str = "constant",
 ) -> list[float]:
     """The one training loop (Adam, shuffled mini-batches); returns the mean loss per epoch.
+
+    ``schedule="cosine"`` lowers the learning rate from ``lr`` to 0 along a half cosine over
+    the epochs (set per epoch), which makes the final weights depend less on the last batches.
 
     Single-label: cross-entropy on integer targets. Multi-label: masked BCE. With
     ``label_update="separate"`` (paper 002, section 2.6) every batch gives one forward, backward
@@ -88,6 +94,8 @@ def train_module(
     a label's gradient never mixes with another's, and a label fully masked in the batch is
     skipped. ``"joint"`` sums the labels into one step.
     """
+    if schedule not in SCHEDULES:
+        raise ValueError(f"schedule must be one of {SCHEDULES}, got {schedule!r}")
     if label_update not in LABEL_UPDATES:
         raise ValueError(f"label_update must be one of {LABEL_UPDATES}, got {label_update!r}")
     if epochs < 0 or batch_size < 1:
@@ -98,7 +106,10 @@ def train_module(
     ce = nn.CrossEntropyLoss()
     history: list[float] = []
     module.train()
-    for _ in range(epochs):
+    for epoch in range(epochs):
+        if schedule == "cosine":
+            for group in opt.param_groups:
+                group["lr"] = lr * 0.5 * (1.0 + math.cos(math.pi * epoch / epochs))
         order = torch.randperm(n, generator=gen)
         total, count = 0.0, 0
         for start in range(0, n, batch_size):
