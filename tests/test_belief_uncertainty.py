@@ -124,3 +124,30 @@ def test_bayes_belief_in_the_loop_with_an_unknown_entry() -> None:
         TerrainBelief(RoverEnv(layout=layout), clf, filter="kalman")
     with pytest.raises(ValueError, match="smoothing=0.5 is the EMA's weight"):
         TerrainBelief(RoverEnv(layout=layout), clf, filter="bayes", smoothing=0.5)
+
+
+def _toy_dataset(n_runs: int = 5, seconds: float = 12.0):
+    """BorealTC-like runs at 100 Hz: one vibration frequency per class."""
+    from classifiers.data import Dataset
+
+    rng = np.random.default_rng(5)
+    t = np.arange(int(seconds * RATE)) / RATE
+    runs = []
+    for k, f in enumerate((4.0, 11.0, 19.0)):
+        for r in range(n_runs):
+            x = np.sin(2 * np.pi * f * t[:, None] + rng.uniform(0, 6.3, 6)) + \
+                0.7 * rng.standard_normal((len(t), 6))
+            runs.append({"sensors": x, "terrain": np.full(len(t), k),
+                         "attrs": {"run_id": f"C{k}/imu_{r:02d}"}})
+    return Dataset(runs, tuple(CHANNELS), RATE, ("A", "B", "C"))
+
+
+def test_calibration_and_open_set_protocols_on_a_toy_dataset() -> None:
+    from classifiers.uncertainty import calibration_eval, open_set
+
+    data = _toy_dataset()
+    cal = calibration_eval(data, ["svm-fft"], max_folds=2)
+    assert cal[0]["folds"] == 2 and 0 <= cal[0]["ece_calibrated"] <= 1
+    rows = open_set(data, ["svm-fft"], max_folds=2)
+    assert [r["held_out"] for r in rows] == ["A", "B", "C"]
+    assert min(r["auroc"] for r in rows) > 0.8
