@@ -86,13 +86,18 @@ def parse_beliefs(spec: str | Sequence[str], window_s: float | None = None,
                   hop_s: float | None = None, smoothing: float = 0.0) -> list[BeliefMode]:
     """``"none,uniform,oracle,classifier:A=a.safetensors,classifier:b.safetensors"`` -> modes
     named ``none, uniform, oracle, A, b``; errors name the bad entry. The classifier options
-    (``window_s``, ``hop_s``, ``smoothing``) apply to every classifier."""
+    (``window_s``, ``hop_s``, ``smoothing``) apply to every classifier. A ``BeliefMode`` in
+    the list is taken as it is (the Python API's way to give one classifier its own
+    ``TerrainBelief`` options, e.g. ``filter="bayes"``, ``novelty=True``)."""
     items = spec.split(",") if isinstance(spec, str) else list(spec)
     kw = {k: v for k, v in (("smoothing", smoothing), ("window_s", window_s), ("hop_s", hop_s))
           if v is not None}
     modes: list[BeliefMode] = []
-    for item in (s.strip() for s in items if s.strip()):
-        if item in SOURCES:
+    for item in (s if isinstance(s, BeliefMode) else s.strip() for s in items
+                 if isinstance(s, BeliefMode) or s.strip()):
+        if isinstance(item, BeliefMode):
+            modes.append(item)
+        elif item in SOURCES:
             modes.append(BeliefMode(item, item))
         elif item.startswith(CLASSIFIER):
             modes.append(_classifier_mode(item, kw))
