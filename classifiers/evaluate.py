@@ -21,7 +21,8 @@ from classifiers.features.motor import MOTOR_CHANNELS
 
 # parameters used on BorealTC (100 Hz, 1.7 s windows): chosen for speed on 2 CPU cores, never on
 # test folds. cnn1d trains on 6000 evenly spaced windows (about one every 0.5 s), tcn on 12000
-# (as the SVMs); tcn's epochs are chosen per fold on an inner split (BOREALTC_TUNING).
+# (as the SVMs); tcn's epochs are chosen per fold on an inner split (BOREALTC_TUNING). lstm and
+# transformer are cut down (one 32-unit layer; d_model 32 on 3000 windows) to fit the CPUs.
 BOREALTC_METHODS: dict[str, dict] = {
     "bai2019": {"n_fft": 170, "epochs": 30},
     "sarcevic2023": {"hidden_sizes": (10, 20, 40), "restarts": 2, "max_epochs": 100},
@@ -30,10 +31,14 @@ BOREALTC_METHODS: dict[str, dict] = {
     "tdf-svm": {"max_train_windows": 12000},
     "cnn1d": {"epochs": 15, "max_train_windows": 6000, "n_threads": 1},
     "tcn": {"max_train_windows": 12000, "n_threads": 1},
+    "lstm": {"hidden": 32, "n_layers": 1, "epochs": 15, "max_train_windows": 6000,
+             "n_threads": 1},
+    "transformer": {"d_model": 32, "n_heads": 4, "n_layers": 2, "epochs": 10,
+                    "max_train_windows": 3000, "n_threads": 1},
 }
 CHANNEL_SETS = ("imu", "imu+motor")
 #: grids searched per fold on an inner split of the training fold (``evaluate_borealtc(tune=)``)
-BOREALTC_TUNING: dict[str, dict[str, list]] = {"tcn": {"epochs": [10, 20, 40]}}
+BOREALTC_TUNING: dict[str, dict[str, list]] = {"tcn": {"epochs": [10, 20]}}
 
 
 def metrics(y_true: np.ndarray, proba: np.ndarray, classes: Sequence[str],
@@ -232,6 +237,29 @@ def format_table(rows: list[dict], paper: bool = True) -> str:
     if paper:
         lines += [f"| *{name}* | block | imu+motor | *{acc:.2f}* | | | | |"
                   for name, acc in borealtc.PAPER_RESULTS.items()]
+    return "\n".join(lines)
+
+
+def format_comparison(rows: list[dict], protocol: str) -> str:
+    """Markdown table of one protocol's rows: each method's IMU-only and IMU + motor accuracy
+    (mean and std over folds) side by side, the difference, and the IMU + motor row's macro F1,
+    ECE, fit time and latency."""
+    by = {(r["method"], r.get("channels", "imu")): r for r in rows if r["protocol"] == protocol}
+    lines = ["| method | IMU % (std) | IMU + motor % (std) | motor - IMU (points) | macro F1 | "
+             "ECE | fit s/fold | ms/window |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for method in dict.fromkeys(m for m, _ in by):
+        imu, both = by.get((method, "imu")), by.get((method, "imu+motor"))
+
+        def cell(r: dict | None) -> str:
+            return "-" if r is None else \
+                f"{100 * r['accuracy']:.2f} ({100 * r['accuracy_std']:.2f})"
+
+        delta = "-" if imu is None or both is None else \
+            f"{100 * (both['accuracy'] - imu['accuracy']):+.2f}"
+        last = both or imu
+        lines.append(f"| {method} | {cell(imu)} | {cell(both)} | {delta} | "
+                     f"{last['macro_f1']:.3f} | {last['ece']:.3f} | {last['fit_s']:.1f} | "
+                     f"{last['latency_ms']:.2f} |")
     return "\n".join(lines)
 
 

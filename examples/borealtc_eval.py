@@ -23,6 +23,7 @@ from classifiers.evaluate import (
     BOREALTC_TUNING,
     CHANNEL_SETS,
     evaluate_borealtc,
+    format_comparison,
     format_table,
 )
 from terrain_env.utils.files import write_atomic
@@ -58,7 +59,8 @@ def main() -> None:
                 write_atomic(path, json.dumps(rows, indent=1, default=str))
                 write_atomic(out / "borealtc.md", format_table(rows) + "\n")
                 print(format_table(rows[-1:], paper=False), flush=True)
-    print(format_table(rows), flush=True)
+    for protocol in args.protocols:
+        print(f"\n{protocol}:\n{format_comparison(rows, protocol)}", flush=True)
 
 
 if __name__ == "__main__":

@@ -166,6 +166,7 @@ def test_cli_evaluates_a_tree_in_the_layout(tree: Path, tmp_path: Path, capsys):
     table = capsys.readouterr().out
     assert "| rf-tdf | run | imu |" in table and "| rf-tdf | run | imu+motor |" in table
     assert "93.96" in table  # the paper's figure beside
+    assert "| rf-tdf | " in table.split("IMU against IMU + motor")[1]
     import json
 
     rows = json.loads(out.read_text())

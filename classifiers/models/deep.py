@@ -117,7 +117,8 @@ class CNN1DClassifier(TorchWindowClassifier):
 
 @register("transformer")
 class TransformerClassifier(TorchWindowClassifier):
-    """Transformer encoder over time steps (each step = the vector of all sensors)."""
+    """Transformer encoder over time steps (each step = the vector of all sensors);
+    ``max_train_windows``: train on that many evenly spaced windows (None: all)."""
 
     test_params: ClassVar[dict] = {"epochs": 2, "d_model": 16, "n_heads": 2, "n_layers": 1,
                                    "random_state": 0, "n_threads": 1}
@@ -127,10 +128,12 @@ class TransformerClassifier(TorchWindowClassifier):
                  motor_channels: Sequence[str] | None = None, d_model: int = 64,
                  n_heads: int = 4, n_layers: int = 2, dropout: float = 0.1, epochs: int = 30,
                  batch_size: int = 64, lr: float = 1e-3, weight_decay: float = 1e-4,
-                 random_state: int | None = None, n_threads: int | None = None):
+                 random_state: int | None = None, n_threads: int | None = None,
+                 max_train_windows: int | None = None):
         super().__init__(sample_rate_hz=sample_rate_hz, channels=channels)
         self.input_channels = input_channels
         self.motor_channels = motor_channels
+        self.max_train_windows = max_train_windows
         self.d_model = d_model
         self.n_heads = n_heads
         self.n_layers = n_layers
@@ -151,7 +154,8 @@ class TransformerClassifier(TorchWindowClassifier):
 
 @register("lstm")
 class LSTMClassifier(TorchWindowClassifier):
-    """LSTM over the time steps; the last layer's final hidden state feeds a linear output."""
+    """LSTM over the time steps; the last layer's final hidden state feeds a linear output;
+    ``max_train_windows``: train on that many evenly spaced windows (None: all)."""
 
     test_params: ClassVar[dict] = {"epochs": 2, "hidden": 8, "n_layers": 1, "random_state": 0,
                                    "n_threads": 1}
@@ -161,10 +165,12 @@ class LSTMClassifier(TorchWindowClassifier):
                  motor_channels: Sequence[str] | None = None, hidden: int = 64,
                  n_layers: int = 2, dropout: float = 0.1, epochs: int = 30,
                  batch_size: int = 64, lr: float = 1e-3, weight_decay: float = 1e-4,
-                 random_state: int | None = None, n_threads: int | None = None):
+                 random_state: int | None = None, n_threads: int | None = None,
+                 max_train_windows: int | None = None):
         super().__init__(sample_rate_hz=sample_rate_hz, channels=channels)
         self.input_channels = input_channels
         self.motor_channels = motor_channels
+        self.max_train_windows = max_train_windows
         self.hidden = hidden
         self.n_layers = n_layers
         self.dropout = dropout

@@ -105,7 +105,12 @@ def _run_borealtc(args: argparse.Namespace) -> Outcome:
         raise ValueError("--model scores a saved classifier on an HDF5 dataset; --dataset "
                          "borealtc fits the --methods itself")
     import classifiers
-    from classifiers.evaluate import BOREALTC_METHODS, evaluate_borealtc, format_table
+    from classifiers.evaluate import (
+        BOREALTC_METHODS,
+        evaluate_borealtc,
+        format_comparison,
+        format_table,
+    )
 
     methods = list(BOREALTC_METHODS) if args.methods is None else args.methods
     unknown = [m for m in methods if m not in classifiers.available()]
@@ -125,6 +130,10 @@ def _run_borealtc(args: argparse.Namespace) -> Outcome:
                                       max_folds=args.max_folds,
                                       random_state=args.seed)
     print(format_table(rows))
+    if len(args.channels) > 1:
+        for protocol in args.protocol:
+            print(f"\n{protocol} protocol, IMU against IMU + motor:\n"
+                  f"{format_comparison(rows, protocol)}")
     seeds = {"seed": args.seed, "fold seed": 21}
     if args.out is None:
         return Outcome(seeds)
