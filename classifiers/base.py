@@ -331,6 +331,16 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         return np.array([c in MOTOR_CHANNELS for c in self.used_channels_], dtype=bool)
 
 
+def check_shapes(model: object, expected: dict[str, tuple[int, ...]]) -> None:
+    """ValueError naming the first fitted array whose shape differs from ``expected`` (for a
+    loaded model's ``_validate_loaded``: a consistently rewritten weight could broadcast)."""
+    for key, shape in expected.items():
+        got = np.shape(getattr(model, key))
+        if got != shape:
+            raise ValueError(f"{type(model).__name__}.{key} has shape {got}; the other fitted "
+                             f"arrays imply {shape}")
+
+
 def _holdout_split(y: np.ndarray, groups: np.ndarray | None, share: float, multilabel: bool,
                    seed) -> tuple[np.ndarray, np.ndarray]:
     """Train and held-out window indices: ``share`` of each class's groups held out (at least

@@ -237,7 +237,7 @@ MODEL_EDITS = {
 # A consistently rewritten numpy weight of another shape can broadcast through the network and
 # still give probabilities: only the class knows its shapes (its ``_validate_loaded`` hook);
 # torch modules check them on load_state_dict, and a damaged file fails the manifest.
-_UNSEEN = {("tensor shape", "sarcevic2023", "recompute"), ("tensor shape", "sarcevic2023", "drop")}
+_UNSEEN: set[tuple[str, str, str]] = set()
 CASES = [(case, name, how) for case, (_, how_match) in MODEL_EDITS.items()
          for how in how_match for name in ("sarcevic2023", "cnn1d")
          if (case, name, how) not in _UNSEEN]

@@ -18,7 +18,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from classifiers.base import WindowClassifier, register, require
+from classifiers.base import WindowClassifier, check_shapes, register, require
 from classifiers.features.fft import fft_features
 from classifiers.features.motor import motor_summary
 
@@ -147,6 +147,10 @@ class Bai2019Classifier(WindowClassifier):
     def _outputs(self, X: np.ndarray) -> np.ndarray:
         H = _sigmoid(self.features(X) @ self.W1_.T + self.a_)
         return H @ self.W2_.T + self.b_
+
+    def _validate_loaded(self) -> None:
+        h, d, k = np.shape(self.W1_)[0], np.shape(self.W1_)[-1], len(self.classes_)
+        check_shapes(self, {"W1_": (h, d), "a_": (h,), "W2_": (k, h), "b_": (k,)})
 
     def _predict_proba(self, X: np.ndarray) -> np.ndarray:
         p = np.clip(self._outputs(X), 1e-6, None)

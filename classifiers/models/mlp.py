@@ -17,7 +17,13 @@ from typing import ClassVar
 
 import numpy as np
 
-from classifiers.base import SENSOR_GROUPS, WindowClassifier, register, sensor_channels
+from classifiers.base import (
+    SENSOR_GROUPS,
+    WindowClassifier,
+    check_shapes,
+    register,
+    sensor_channels,
+)
 from classifiers.features.fdf import FDF_NAMES, fdf_batch
 from classifiers.features.tdf import (
     BIASED_SENSOR_TDF,
@@ -195,6 +201,11 @@ class Sarcevic2023Classifier(WindowClassifier):
         out = mlp_forward([self.W1_, self.b1_, self.W2_, self.b2_], (F - self.mean_) / self.scale_)
         p = np.clip(out, 1e-6, None)
         return p / p.sum(axis=1, keepdims=True)
+
+    def _validate_loaded(self) -> None:
+        d, h, k = len(self.mean_), np.shape(self.W1_)[-1], len(self.classes_)
+        check_shapes(self, {"scale_": (d,), "W1_": (d, h), "b1_": (1, h), "W2_": (h, k),
+                            "b2_": (1, k)})
 
     def _predict_proba(self, X: np.ndarray) -> np.ndarray:
         return self.proba_from_features(self.extract(X))
