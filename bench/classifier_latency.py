@@ -164,7 +164,7 @@ def bench_motor_loop(steps: int = 1500, repeats: int = 3) -> dict:
     import gymnasium as gym
 
     from classifiers import io
-    from classifiers.evaluate import train_on_dataset
+    from classifiers.data import load_dataset, make_windows
     from classifiers.features.motor import MOTOR_CHANNELS
     from terrain_env.experiments.collect import collect
 
@@ -180,10 +180,13 @@ def bench_motor_loop(steps: int = 1500, repeats: int = 3) -> dict:
         params = {"hidden_sizes": (10,), "restarts": 1, "max_epochs": 30}
         cases = {"none": None, "imu": params, "imu+motor": {**params,
                                                             "motor_channels": MOTOR_CHANNELS}}
+        ds = load_dataset(data)
+        w = make_windows(ds, 0.5, 0.05)
         for label, p in cases.items():
             belief = None
-            if p is not None:
-                clf, _ = train_on_dataset("sarcevic2023", data, window_s=0.5, params=p)
+            if p is not None:  # fitted on every window: only the timing matters here
+                clf = classifiers.make("sarcevic2023", sample_rate_hz=ds.sample_rate_hz,
+                                       channels=ds.channels, random_state=0, **p).fit(w.X, w.y)
                 belief = str(Path(tmp) / f"{label}.safetensors")
                 io.save(clf, belief)
                 out[f"loop_{label}_channels"] = len(clf.used_channels_)

@@ -265,6 +265,9 @@ def folds(dataset: Dataset, protocol: str, window_s: float = PAPER_WINDOW_S,
         raise ValueError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
     if return_groups not in (False, True, "run", "block"):
         raise ValueError(f"return_groups must be a bool, 'run' or 'block', got {return_groups!r}")
+    if isinstance(n_splits, bool) or not isinstance(n_splits, int | np.integer) or n_splits < 2:
+        raise ValueError(f"n_splits must be an integer >= 2 (a fold needs other folds to train "
+                         f"on), got {n_splits!r}")
     rate = dataset.sample_rate_hz
     W, H, B = int(round(window_s * rate)), int(round(hop_s * rate)), int(round(BLOCK_S * rate))
     if W > B and protocol == "block":

@@ -240,13 +240,27 @@ def format_table(rows: list[dict], paper: bool = True) -> str:
     return "\n".join(lines)
 
 
+def paired_difference(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
+    """Mean of ``b - a`` over paired folds and the half-width of its 95 % t interval (nan with
+    fewer than two pairs)."""
+    from scipy import stats
+
+    d = np.asarray(b, float) - np.asarray(a, float)
+    if len(d) < 2:
+        return float(d.mean()) if len(d) else float("nan"), float("nan")
+    half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / np.sqrt(len(d))
+    return float(d.mean()), float(half)
+
+
 def format_comparison(rows: list[dict], protocol: str) -> str:
     """Markdown table of one protocol's rows: each method's IMU-only and IMU + motor accuracy
-    (mean and std over folds) side by side, the difference, and the IMU + motor row's macro F1,
-    ECE, fit time and latency."""
+    (mean and std over folds) side by side, the difference with its 95 % t interval paired by
+    fold (both channel sets use the same folds), and the IMU + motor row's macro F1, ECE, fit
+    time and latency."""
     by = {(r["method"], r.get("channels", "imu")): r for r in rows if r["protocol"] == protocol}
-    lines = ["| method | IMU % (std) | IMU + motor % (std) | motor - IMU (points) | macro F1 | "
-             "ECE | fit s/fold | ms/window |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["| method | IMU % (std) | IMU + motor % (std) | motor - IMU (points, 95 % CI) | "
+             "macro F1 | ECE | fit s/fold | ms/window |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for method in dict.fromkeys(m for m, _ in by):
         imu, both = by.get((method, "imu")), by.get((method, "imu+motor"))
 
@@ -254,8 +268,14 @@ def format_comparison(rows: list[dict], protocol: str) -> str:
             return "-" if r is None else \
                 f"{100 * r['accuracy']:.2f} ({100 * r['accuracy_std']:.2f})"
 
-        delta = "-" if imu is None or both is None else \
-            f"{100 * (both['accuracy'] - imu['accuracy']):+.2f}"
+        delta = "-"
+        if imu is not None and both is not None:
+            fa, fb = imu.get("fold_accuracy", []), both.get("fold_accuracy", [])
+            if len(fa) == len(fb) and len(fa) >= 2:
+                d, half = paired_difference(fa, fb)
+                delta = f"{100 * d:+.2f} ± {100 * half:.2f}"
+            else:
+                delta = f"{100 * (both['accuracy'] - imu['accuracy']):+.2f}"
         last = both or imu
         lines.append(f"| {method} | {cell(imu)} | {cell(both)} | {delta} | "
                      f"{last['macro_f1']:.3f} | {last['ece']:.3f} | {last['fit_s']:.1f} | "

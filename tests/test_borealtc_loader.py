@@ -175,3 +175,20 @@ def test_cli_evaluates_a_tree_in_the_layout(tree: Path, tmp_path: Path, capsys):
     data = borealtc.load_borealtc(tree)
     with pytest.raises(ValueError, match=r"5 folds need at least 5 runs .*'GRAVEL': 3"):
         next(borealtc.folds(data, "run"))
+
+
+def test_fold_counts_are_bounded(tree: Path, capsys):
+    from terrain_env.cli import main
+
+    data = borealtc.load_borealtc(tree)
+    for bad in (1, 0, 2.5, True):
+        with pytest.raises(ValueError, match=rf"n_splits must be an integer >= 2.*{bad!r}"):
+            next(borealtc.folds(data, "run", n_splits=bad))
+    for flag, value in (("--folds", "1"), ("--max-folds", "0"), ("--folds", "101")):
+        with pytest.raises(SystemExit):
+            main(["evaluate", "--dataset", "borealtc", "--root", str(tree), flag, value])
+        assert f"argument {flag}" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--dataset", "borealtc", "--root", str(tree), "--folds", "2",
+              "--max-folds", "3"])
+    assert "--max-folds 3 is more than --folds 2" in capsys.readouterr().err

@@ -79,22 +79,28 @@ class ChannelPlan:
         self._plain = np.array([self.stream.index(c) for c in self.inputs if c in self.stream],
                                dtype=np.int64)
         self.derived = [c for c in self.inputs if c not in self.stream]
-        # the columns come out as [plain..., derived...]; _inverse puts them in input order
-        pos = {c: i for i, c in enumerate(self.inputs)}
-        order = [pos[c] for c in self.inputs if c in self.stream] + [pos[c] for c in self.derived]
-        self._inverse = np.argsort(np.array(order, dtype=np.int64))
         self.identity = not self.derived and self.stream == self.inputs
+        # apply() is two gathers: every input takes its first column (plain ones: itself), then
+        # the derived ones add or subtract their second; x + (-1 * y) is x - y bit for bit
+        first = [self.stream.index(MOTOR_DERIVED[c][0] if c in self.derived else c)
+                 for c in self.inputs]
+        self._first = np.array(first, dtype=np.int64)
+        self._dpos = np.array([i for i, c in enumerate(self.inputs) if c in self.derived],
+                              dtype=np.int64)
+        self._dfirst = self._first[self._dpos]
+        self._dsecond = np.array([self.stream.index(MOTOR_DERIVED[c][1]) for c in self.derived],
+                                 dtype=np.int64)
+        self._dsign = np.array([MOTOR_DERIVED[c][2] for c in self.derived])  # +1 or -1
 
     def apply(self, X: np.ndarray) -> np.ndarray:
         """Stream columns ``[..., len(stream)]`` -> method inputs ``[..., len(inputs)]``."""
         if self.identity:
             return X
-        parts = [X[..., self._plain]]
-        for c in self.derived:
-            a, b, sign = MOTOR_DERIVED[c]
-            xa, xb = X[..., self.stream.index(a)], X[..., self.stream.index(b)]
-            parts.append((xa + xb if sign > 0 else xa - xb)[..., None])
-        return np.concatenate(parts, axis=-1)[..., self._inverse]
+        out = X.take(self._first, axis=-1)
+        if len(self._dpos):  # a float32 sum is exact in float64, so this rounds as X's dtype
+            out[..., self._dpos] = (X.take(self._dfirst, axis=-1)
+                                    + self._dsign * X.take(self._dsecond, axis=-1))
+        return out
 
 
 def motor_summary(X: np.ndarray) -> np.ndarray:

@@ -129,9 +129,14 @@ class Sarcevic2023Classifier(WindowClassifier):
 
     def _tdf_mask(self) -> np.ndarray:
         """Boolean ``[C, 9]``: which TDFs each used channel contributes."""
-        biased = np.array([n in BIASED_SENSOR_TDF for n in TDF_NAMES])
-        return np.array([biased if c.split("_")[0] in ("acc", "mag") else np.ones(9, bool)
-                         for c in self.used_channels_])
+        key = tuple(self.used_channels_)
+        cached = getattr(self, "_mask_cache", None)  # built per hop in the loop: keep it
+        if cached is None or cached[0] != key:
+            biased = np.array([n in BIASED_SENSOR_TDF for n in TDF_NAMES])
+            mask = np.array([biased if c.split("_")[0] in ("acc", "mag") else np.ones(9, bool)
+                             for c in key])
+            cached = self._mask_cache = (key, mask)
+        return cached[1]
 
     def feature_names(self) -> list[str]:
         """Names of the feature-vector entries, in order."""
@@ -146,13 +151,12 @@ class Sarcevic2023Classifier(WindowClassifier):
 
     def _assemble(self, tdf: np.ndarray | None, fdf: np.ndarray | None) -> np.ndarray:
         """Per-channel ``[n, C, k]`` blocks -> ``[n, features]`` in :meth:`feature_names` order."""
-        parts, keep = [], []
+        if fdf is None:
+            return tdf[:, self._tdf_mask()]
+        parts, keep = [fdf], [np.ones((fdf.shape[1], fdf.shape[2]), bool)]
         if tdf is not None:
-            parts.append(tdf)
-            keep.append(self._tdf_mask())
-        if fdf is not None:
-            parts.append(fdf)
-            keep.append(np.ones((fdf.shape[1], fdf.shape[2]), bool))
+            parts.insert(0, tdf)
+            keep.insert(0, self._tdf_mask())
         full = np.concatenate(parts, axis=2)
         return full[:, np.concatenate(keep, axis=1)]
 

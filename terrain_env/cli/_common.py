@@ -68,6 +68,11 @@ def positive_int(text: str) -> int:
     return _number(text, int, 0, True)
 
 
+def fold_count(text: str) -> int:
+    """An argparse type: a number of cross-validation folds, 2 to 100."""
+    return _number(text, int, 2, False, 100)
+
+
 def seed_int(text: str) -> int:
     return _number(text, int, 0, False, MAX_SEED)
 

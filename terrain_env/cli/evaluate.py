@@ -13,7 +13,8 @@ from terrain_env.cli._common import (
     add_seed,
     check_paths,
     float_upto,
-    positive_int,
+    fold_count,
+    int_upto,
     require_file,
 )
 from terrain_env.utils.limits import MAX_WINDOW_S
@@ -64,11 +65,14 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                         "classifiers.evaluate.BOREALTC_METHODS, with their parameters)")
     g.add_argument("--classes", nargs="+", default=None,
                    help="class folders to read (default: every folder)")
-    g.add_argument("--folds", type=positive_int, default=5,
+    g.add_argument("--folds", type=fold_count, default=5,
                    help="number of folds (each class needs that many runs, or blocks)")
-    g.add_argument("--max-folds", type=positive_int, default=None,
+    g.add_argument("--max-folds", type=int_upto(100), default=None,
                    help="stop after this many folds (default: all)")
     add_seed(g, "seed of every model (the folds keep the paper's seed 21)")
+    g.add_argument("--no-tune", action="store_true",
+                   help="fixed parameters only: skip the per-fold inner-split grids of "
+                        "classifiers.evaluate.BOREALTC_TUNING (tcn's epochs)")
 
 
 def run(args: argparse.Namespace) -> Outcome:
@@ -107,6 +111,7 @@ def _run_borealtc(args: argparse.Namespace) -> Outcome:
     import classifiers
     from classifiers.evaluate import (
         BOREALTC_METHODS,
+        BOREALTC_TUNING,
         evaluate_borealtc,
         format_comparison,
         format_table,
@@ -121,14 +126,16 @@ def _run_borealtc(args: argparse.Namespace) -> Outcome:
 
         check_paths(args, [Output(args.out, "json")], {"--root": args.root},
                     record_beside=args.out)
+    if args.max_folds is not None and args.max_folds > args.folds:
+        raise ValueError(f"--max-folds {args.max_folds} is more than --folds {args.folds}")
     hop_s = 0.1 if args.hop_s is None else args.hop_s
     rows = []
     for protocol in args.protocol:
         for channels in args.channels:
             rows += evaluate_borealtc(args.root, methods, protocol, channels, args.classes,
                                       hop_s=hop_s, n_splits=args.folds,
-                                      max_folds=args.max_folds,
-                                      random_state=args.seed)
+                                      max_folds=args.max_folds, random_state=args.seed,
+                                      tune=None if args.no_tune else BOREALTC_TUNING)
     print(format_table(rows))
     if len(args.channels) > 1:
         for protocol in args.protocol:

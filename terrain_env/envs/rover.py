@@ -18,6 +18,7 @@ from terrain_env.robots.rover.kernels import (
     observation_stats,
     power_and_slip,
     rolling_resistance,
+    with_motor,
 )
 from terrain_env.sensors.noise import ChannelNoise
 from terrain_env.sensors.stream import sensor_columns
@@ -156,15 +157,9 @@ class RoverEnv(TerrainEnv):
         """The stream block with ``curL, curR, velL, velR`` appended, computed from its noisy
         torque and wheel-speed columns (left = FL + RL, right = FR + RR) as a motor driver
         reports them; no random draw, so every other channel is as without them."""
-        t0, w0 = self._ch["torque_FL"], self._ch["wheel_vel_FL"]
-        tq = s[:, t0 : t0 + 4].astype(np.float64)
-        wv = s[:, w0 : w0 + 4].astype(np.float64)
         out = np.empty((s.shape[0], s.shape[1] + 4), np.float32)
-        out[:, : s.shape[1]] = s
-        out[:, -4] = np.abs(tq[:, 0] + tq[:, 2]) / WHEEL_NM_PER_AMP
-        out[:, -3] = np.abs(tq[:, 1] + tq[:, 3]) / WHEEL_NM_PER_AMP
-        out[:, -2] = 0.5 * (wv[:, 0] + wv[:, 2]) * self.robot.wheel_radius
-        out[:, -1] = 0.5 * (wv[:, 1] + wv[:, 3]) * self.robot.wheel_radius
+        with_motor(s, self._ch["torque_FL"], self._ch["wheel_vel_FL"], WHEEL_NM_PER_AMP,
+                   float(self.robot.wheel_radius), out)
         return out
 
     def _motor_effects(self, block: np.ndarray) -> None:

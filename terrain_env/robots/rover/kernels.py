@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from terrain_env.utils.quaternion import pitch_of, roll_of
@@ -86,3 +87,23 @@ def observation_stats(s, acc0, gyro0, quat0, wvel0, trq0, radius, off, obs):
     y, z = float(s[n - 1, quat0 + 2]), float(s[n - 1, quat0 + 3])
     obs[off[4]] = roll_of(w, x, y, z)
     obs[off[4] + 1] = pitch_of(w, x, y, z)
+
+
+@njit(cache=True)
+def with_motor(s, t0, w0, nm_per_amp, radius, out):
+    """Copy the stream block ``s`` into ``out`` and fill its last four columns with what a
+    motor driver reports (curL, curR: |left/right torque| / (N m per A); velL, velR: the mean
+    wheel speed of each side x radius), from the torque and wheel-speed columns at ``t0`` and
+    ``w0`` (FL, FR, RL, RR), computed in float64."""
+    n, c = s.shape
+    for i in range(n):
+        for j in range(c):
+            out[i, j] = s[i, j]
+        tq = (np.float64(s[i, t0]), np.float64(s[i, t0 + 1]), np.float64(s[i, t0 + 2]),
+              np.float64(s[i, t0 + 3]))
+        wv = (np.float64(s[i, w0]), np.float64(s[i, w0 + 1]), np.float64(s[i, w0 + 2]),
+              np.float64(s[i, w0 + 3]))
+        out[i, c] = abs(tq[0] + tq[2]) / nm_per_amp
+        out[i, c + 1] = abs(tq[1] + tq[3]) / nm_per_amp
+        out[i, c + 2] = 0.5 * (wv[0] + wv[2]) * radius
+        out[i, c + 3] = 0.5 * (wv[1] + wv[3]) * radius
