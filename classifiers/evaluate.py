@@ -283,6 +283,20 @@ def format_comparison(rows: list[dict], protocol: str) -> str:
     return "\n".join(lines)
 
 
+#: protocols of :mod:`classifiers.uncertainty` also named here (``classifiers.evaluate.open_set``)
+_UNCERTAINTY = ("open_set", "calibration_eval")
+
+
+def __getattr__(name: str):
+    """``open_set`` and ``calibration_eval`` of :mod:`classifiers.uncertainty`, imported on first
+    use (that module reads this one's ``BOREALTC_METHODS`` when it runs, so no import cycle)."""
+    if name in _UNCERTAINTY:
+        from classifiers import uncertainty
+
+        return getattr(uncertainty, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description="Evaluate classifiers on BorealTC")
     ap.add_argument("--borealtc", default=str(borealtc.default_root()))

@@ -1,5 +1,6 @@
 """Protocols for beliefs that know what they don't know, on any dataset in BorealTC's layout
-(or an in-memory :class:`~classifiers.data.Dataset`).
+or any :class:`~classifiers.data.Dataset` (a simulated one from ``classifiers.data.load_dataset``:
+runs that cross terrains are cut into windows on one terrain and folded by run).
 
 * :func:`calibration_eval`: per method, ECE (15 bins), Brier and NLL on run-held-out test folds,
   before and after calibration (fitted on held-out training runs, never on the test fold).
@@ -7,14 +8,18 @@
   ``novelty_score`` tells its test windows from the known classes' test windows (AUROC, FPR at
   95 % TPR), for every held-out class.
 
+``terrain-env evaluate --open-set`` / ``--calibration KIND`` prints them
+(:func:`format_open_set`, :func:`format_calibration`);
 ``python -m classifiers.uncertainty --root PATH [--methods ...] [--out DIR]`` prints both
-tables; results pages quote them with that command.
+tables as the results pages quote them.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import numbers
 import os
 from collections.abc import Sequence
 
@@ -23,14 +28,19 @@ import numpy as np
 import classifiers
 from classifiers import borealtc
 from classifiers.calibration import calibration_metrics
-from classifiers.data import Dataset
+from classifiers.data import Dataset, group_kfold, load_dataset, make_windows
 from classifiers.novelty import auroc, fpr_at_tpr
 
 FAST_METHODS = ("svm-fft", "rf-tdf", "sarcevic2023", "bai2019")
 
 
 def _data(data: Dataset | str | os.PathLike) -> Dataset:
-    return data if isinstance(data, Dataset) else borealtc.load_borealtc(data, missing="skip")
+    """A Dataset as it is; a file: ``load_dataset`` (HDF5); a folder: BorealTC's layout."""
+    if isinstance(data, Dataset):
+        return data
+    if os.path.isfile(data):
+        return load_dataset(data)
+    return borealtc.load_borealtc(data, missing="skip")
 
 
 def _params(name: str) -> dict:
@@ -39,19 +49,73 @@ def _params(name: str) -> dict:
     return dict(BOREALTC_METHODS.get(name, {}))
 
 
-def _splits(data: Dataset, n_splits: int, fold_seed: int, max_folds: int | None):
-    return list(borealtc.folds(data, "run", borealtc.PAPER_WINDOW_S, borealtc.PAPER_HOP_S,
-                               n_splits, fold_seed, return_groups="run"))[:max_folds]
+def present_classes(data: Dataset) -> tuple[str, ...]:
+    """The classes that label at least one sample of ``data``, in ``data.classes`` order."""
+    seen = set(np.unique(np.concatenate([np.asarray(r["terrain"]).ravel()
+                                         for r in data.runs])).tolist())
+    return tuple(c for k, c in enumerate(data.classes) if k in seen)
+
+
+def _splits(data: Dataset, n_splits: int, fold_seed: int, max_folds: int | None,
+            window_s: float = borealtc.PAPER_WINDOW_S,
+            hop_s: float = borealtc.PAPER_HOP_S) -> list[tuple]:
+    """Run-held-out folds ``(X_train, y_train, X_test, y_test, g_train, g_test)``.
+
+    Runs on one terrain each (BorealTC's layout): ``borealtc.folds`` (each class's runs dealt
+    round the folds). Runs that cross terrains (a simulated course): windows lying on one
+    terrain (``make_windows``), runs shuffled into ``n_splits`` folds (``group_kfold``).
+    """
+    if isinstance(max_folds, bool) or not (max_folds is None or (
+            isinstance(max_folds, int | np.integer) and 1 <= max_folds <= n_splits)):
+        raise ValueError(f"max_folds must be None or an integer in [1, n_splits={n_splits}], "
+                         f"got {max_folds!r}")
+    rate = data.sample_rate_hz
+    for name, value in (("window_s", window_s), ("hop_s", hop_s)):
+        if isinstance(value, bool) or not (isinstance(value, numbers.Real) and
+                                           math.isfinite(value) and
+                round(value * rate) >= 1):
+            raise ValueError(f"{name} must be at least one sample ({1 / rate:g} s at "
+                             f"{rate:g} Hz), got {value!r}")
+    if all(len(np.unique(r["terrain"])) == 1 for r in data.runs):
+        return list(borealtc.folds(data, "run", window_s, hop_s, n_splits, fold_seed,
+                                   return_groups="run"))[:max_folds]
+    w = make_windows(data, window_s, hop_s)
+    return [(w.X[tr], w.y[tr], w.X[te], w.y[te], w.groups[tr], w.groups[te])
+            for tr, te in group_kfold(w.groups, n_splits, fold_seed)][:max_folds]
+
+
+def _window_classes(data: Dataset, splits: list[tuple]) -> list[str]:
+    """The classes of the windows (every window is in the first fold's train or test)."""
+    Xtr, ytr, Xte, yte, *_ = splits[0]
+    seen = set(np.unique(np.concatenate([ytr, yte])).tolist())
+    return [c for c in data.classes if c in seen]
+
+
+def _fit_kwargs(cv: int | None) -> dict:
+    return {} if cv is None else {"cv": cv}
 
 
 def calibration_eval(data: Dataset | str | os.PathLike, methods: Sequence[str] = FAST_METHODS,
                      calibration: str = "temperature", n_splits: int = 5,
                      max_folds: int | None = None, random_state: int = 0, fold_seed: int = 21,
-                     params: dict[str, dict] | None = None) -> list[dict]:
-    """Per method: accuracy and ECE/Brier/NLL before and after ``calibration``, mean over
-    run-held-out folds."""
+                     params: dict[str, dict] | None = None, cv: int | None = None,
+                     window_s: float = borealtc.PAPER_WINDOW_S,
+                     hop_s: float = borealtc.PAPER_HOP_S) -> list[dict]:
+    """Per method: accuracy and ECE (15 bins), Brier and NLL before and after ``calibration``,
+    mean over run-held-out folds of ``window_s``-second windows every ``hop_s`` seconds.
+
+    The calibration map is fitted on a held-out share of the training runs; ``cv=k`` cross-fits
+    it on k folds of them instead (``WindowClassifier.fit(cv=k)``), and the uncalibrated model
+    it is compared with is then fitted on every training window, as the cross-fitted one is.
+    """
     data = _data(data)
-    splits = _splits(data, n_splits, fold_seed, max_folds)
+    splits = _splits(data, n_splits, fold_seed, max_folds, window_s, hop_s)
+    for f, (_, ytr, _, yte, _, _) in enumerate(splits):
+        unseen = sorted(set(np.unique(yte).tolist()) - set(np.unique(ytr).tolist()))
+        if unseen or len(np.unique(ytr)) < 2:
+            raise ValueError(f"fold {f + 1} of {n_splits}: the training runs must hold at least 2 "
+                             f"classes and every test class (test classes without training "
+                             f"windows: {unseen}); use fewer folds or more runs")
     rows = []
     for name in methods:
         kw = {**_params(name), **(params or {}).get(name, {})}
@@ -60,12 +124,16 @@ def calibration_eval(data: Dataset | str | os.PathLike, methods: Sequence[str] =
             for calib, out, acc in ((None, before, acc_b), (calibration, after, acc_a)):
                 clf = classifiers.make(name, sample_rate_hz=data.sample_rate_hz,
                                        channels=data.channels, random_state=random_state, **kw)
-                clf.fit(Xtr, ytr, calibration=calib, groups=gtr)
+                if calib is None and cv is not None:
+                    clf.fit(Xtr, ytr)  # every training window, as the cross-fitted model
+                else:
+                    clf.fit(Xtr, ytr, calibration=calib, groups=gtr,
+                            **(_fit_kwargs(cv) if calib is not None else {}))
                 p = clf.predict_proba(Xte)
                 idx = np.searchsorted(clf.classes_, yte)
-                out.append(calibration_metrics(p, idx))
+                out.append(calibration_metrics(p, idx, n_bins=15))
                 acc.append(float(np.mean(clf.classes_[p.argmax(1)] == yte)))
-        row = {"method": name, "calibration": calibration, "folds": len(splits),
+        row = {"method": name, "calibration": calibration, "cv": cv, "folds": len(splits),
                "accuracy_raw": float(np.mean(acc_b)), "accuracy_calibrated": float(np.mean(acc_a))}
         for key in ("ece", "brier", "nll"):
             row[f"{key}_raw"] = float(np.mean([m[key] for m in before]))
@@ -76,18 +144,38 @@ def calibration_eval(data: Dataset | str | os.PathLike, methods: Sequence[str] =
 
 def open_set(data: Dataset | str | os.PathLike, methods: Sequence[str] = FAST_METHODS,
              n_splits: int = 5, max_folds: int | None = None, random_state: int = 0,
-             fold_seed: int = 21, params: dict[str, dict] | None = None) -> list[dict]:
+             fold_seed: int = 21, params: dict[str, dict] | None = None,
+             window_s: float = borealtc.PAPER_WINDOW_S,
+             hop_s: float = borealtc.PAPER_HOP_S) -> list[dict]:
     """Leave-one-class-out: one row per (method, held-out class) with the AUROC and the FPR at
     95 % TPR of ``novelty_score``, over run-held-out folds (the held-out class's test windows
-    against the known classes' test windows)."""
+    against the known classes' test windows).
+
+    Needs at least 3 classes (2 known ones to train on). A fold whose test runs lack the
+    held-out class or every known class does not count for that class (``row["folds"]``);
+    a class with no such fold is a ValueError, raised before any fit.
+    """
     data = _data(data)
-    splits = _splits(data, n_splits, fold_seed, max_folds)
+    splits = _splits(data, n_splits, fold_seed, max_folds, window_s, hop_s)
+    classes = _window_classes(data, splits)
+    if len(classes) < 3:
+        raise ValueError(f"the open-set protocol needs at least 3 classes (one held out, at "
+                         f"least 2 known to train on); the windows have {len(classes)}: "
+                         f"{classes}")
+    usable = {}
+    for novel in classes:
+        usable[novel] = [s for s in splits if np.any(s[3] == novel) and np.any(s[3] != novel)
+                         and len(np.unique(s[1][s[1] != novel])) >= 2]
+        if not usable[novel]:
+            raise ValueError(f"held-out class {novel!r}: no fold has test windows of it and of "
+                             f"a known class with 2 known classes to train on; use fewer folds "
+                             f"or more runs")
     rows = []
     for name in methods:
         kw = {**_params(name), **(params or {}).get(name, {})}
-        for novel in data.classes:
+        for novel in classes:
             aucs, fprs = [], []
-            for Xtr, ytr, Xte, yte, gtr, _ in splits:
+            for Xtr, ytr, Xte, yte, gtr, _ in usable[novel]:
                 keep = ytr != novel
                 clf = classifiers.make(name, sample_rate_hz=data.sample_rate_hz,
                                        channels=data.channels, random_state=random_state, **kw)
@@ -96,10 +184,47 @@ def open_set(data: Dataset | str | os.PathLike, methods: Sequence[str] = FAST_ME
                 known, new = s[yte != novel], s[yte == novel]
                 aucs.append(auroc(known, new))
                 fprs.append(fpr_at_tpr(known, new, 0.95))
-            rows.append({"method": name, "held_out": str(novel), "folds": len(splits),
+            rows.append({"method": name, "held_out": str(novel), "folds": len(aucs),
                          "auroc": float(np.mean(aucs)), "fpr_at_95tpr": float(np.mean(fprs)),
                          "novelty_method": clf.novelty_method})
     return rows
+
+
+def open_set_means(rows: list[dict]) -> list[dict]:
+    """Per method, the mean over held-out classes of :func:`open_set`'s AUROC and FPR."""
+    out = []
+    for method in dict.fromkeys(r["method"] for r in rows):
+        mine = [r for r in rows if r["method"] == method]
+        out.append({"method": method, "classes": len(mine),
+                    "auroc": float(np.mean([r["auroc"] for r in mine])),
+                    "fpr_at_95tpr": float(np.mean([r["fpr_at_95tpr"] for r in mine]))})
+    return out
+
+
+def format_open_set(rows: list[dict]) -> str:
+    """Markdown table of :func:`open_set` rows, each method's rows followed by their mean."""
+    lines = ["| method | held out | folds | AUROC | FPR at 95 % TPR | novelty score |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    means = {m["method"]: m for m in open_set_means(rows)}
+    for method, mean in means.items():
+        for r in (r for r in rows if r["method"] == method):
+            lines.append(f"| {method} | {r['held_out']} | {r['folds']} | {r['auroc']:.3f} | "
+                         f"{r['fpr_at_95tpr']:.3f} | {r['novelty_method']} |")
+        lines.append(f"| {method} | *mean of {mean['classes']}* | | {mean['auroc']:.3f} | "
+                     f"{mean['fpr_at_95tpr']:.3f} | |")
+    return "\n".join(lines)
+
+
+def format_calibration(rows: list[dict]) -> str:
+    """Markdown table of :func:`calibration_eval` rows: each metric before -> after."""
+    lines = ["| method | calibration | folds | accuracy | ECE (15 bins) | Brier | NLL |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        how = r["calibration"] + (f" ({r['cv']}-fold cross-fit)" if r.get("cv") else "")
+        cells = [f"{r[f'{k}_raw']:.3f} -> {r[f'{k}_calibrated']:.3f}"
+                 for k in ("accuracy", "ece", "brier", "nll")]
+        lines.append(f"| {r['method']} | {how} | {r['folds']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def _table(rows: list[dict], keys: Sequence[str]) -> str:

@@ -2,7 +2,8 @@
 
 ``train`` fits with a split by run (``classifiers.evaluate.train_on_dataset``), saves the model
 (``classifiers.io.save``) and writes a JSON report of the held-out runs; ``evaluate`` scores a
-saved model on another dataset (e.g. runs collected with other seeds), all runs held out.
+saved model on another dataset (e.g. runs collected with other seeds), all runs held out, with
+its calibration (ECE, Brier, NLL) and optionally a reliability diagram.
 """
 
 from __future__ import annotations
@@ -70,29 +71,56 @@ def train(method: str, dataset: str | os.PathLike, out: str | os.PathLike, windo
     return rep
 
 
+def evaluate_outputs(out: str | os.PathLike | None = None,
+                     reliability: str | os.PathLike | None = None,
+                     roles: tuple[str, str] = ("out", "reliability")) -> list[Output]:
+    """The files :func:`evaluate` writes: the JSON report and the reliability diagram (PNG)."""
+    return [Output(Path(path), kind, role) for path, kind, role in
+            ((out, "json", roles[0]), (reliability, "png", roles[1])) if path is not None]
+
+
 def evaluate(model: str | os.PathLike, dataset: str | os.PathLike, hop_s: float = 0.05,
-             out: str | os.PathLike | None = None, force: bool = False) -> dict:
-    """Score a saved model on every run of ``dataset`` (accuracy, per class, confusion, ECE);
-    ``out`` (JSON) is checked first: never the model or the dataset."""
+             out: str | os.PathLike | None = None, force: bool = False,
+             reliability: str | os.PathLike | None = None) -> dict:
+    """Score a saved model on every run of ``dataset``: accuracy, per class, confusion, macro F1,
+    ``ece`` (10 bins, as :func:`classifiers.evaluate.metrics` and ``train``'s report) and the
+    calibration metrics ``ece_15`` (15 bins), ``brier`` and ``nll``
+    (:func:`classifiers.calibration.calibration_metrics`).
+
+    ``out`` (JSON report) and ``reliability`` (PNG reliability diagram, 15 bins) are checked
+    before any work: never the model or the dataset, an existing file of another kind only with
+    ``force``.
+    """
+    from classifiers.calibration import calibration_metrics, reliability_diagram
+
     _check_span("hop_s", hop_s, MAX_WINDOW_S)
-    if out is not None:
-        check_outputs([Output(Path(out), "json", "out")], {"model": model, "dataset": dataset},
-                      force, "force=True")
+    check_outputs(evaluate_outputs(out, reliability), {"model": model, "dataset": dataset},
+                  force, "force=True")
     clf = io.load(model)
     data = load_dataset(dataset)
     window_s = clf.window_samples_ / float(clf.sample_rate_hz)
     w = make_windows(data, window_s, hop_s, rate_hz=float(clf.sample_rate_hz),
                      channels=list(clf.channels))
-    known = np.isin(w.y, clf.classes_.astype(str))
+    classes = [str(c) for c in clf.classes_]
+    known = np.isin(w.y, classes)
     if not known.any():
         raise ValueError(f"no window of {dataset} has a class the model knows "
                          f"({list(clf.classes_)}); dataset classes: {list(data.classes)}")
     proba = clf.predict_proba(w.X[known])
-    rep = metrics(w.y[known], proba, [str(c) for c in clf.classes_])
+    rep = metrics(w.y[known], proba, classes)
+    index = {c: i for i, c in enumerate(classes)}
+    y_idx = np.array([index[c] for c in w.y[known]], dtype=np.int64)
+    cal = calibration_metrics(proba, y_idx, n_bins=15)
+    rep.update(ece_15=cal["ece"], brier=cal["brier"], nll=cal["nll"])
+    if reliability is not None:
+        reliability_diagram(proba, y_idx, reliability, n_bins=15,
+                            title=f"{getattr(clf, 'registry_name', type(clf).__name__)} on "
+                                  f"{Path(dataset).name}")
     rep.update(model=str(model), dataset=str(dataset), window_s=window_s, hop_s=hop_s,
                unknown_class_windows=int((~known).sum()),
                latency_ms=1e3 * latency_per_window(clf, w.X[:1]),
-               runs=sorted(map(str, set(w.groups.tolist()))))
+               runs=sorted(map(str, set(w.groups.tolist()))),
+               reliability=None if reliability is None else str(reliability))
     if out is not None:
         write_json(out, rep)
     return rep
