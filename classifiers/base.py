@@ -85,7 +85,7 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
     # -- public API ----------------------------------------------------------------------------
     def fit(self, X: np.ndarray, y: np.ndarray, calibration: str | None = None,
             groups: np.ndarray | None = None, holdout: float = 0.25,
-            novelty_fpr: float = 0.05) -> WindowClassifier:
+            novelty_fpr: float = 0.05, cv: int | None = None) -> WindowClassifier:
         """Fit on windows ``X`` [n, T, C] and labels ``y``.
 
         ``calibration`` ("temperature", "isotonic" or None) and a novelty threshold are fitted
@@ -95,6 +95,13 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         With ``calibration=None`` and no ``groups`` the model uses every window, and the
         novelty threshold (the score that a share ``novelty_fpr`` of known windows exceeds)
         comes from the training windows, which makes it optimistic.
+
+        ``cv=k`` (an integer >= 2) cross-fits instead of holding out: k copies of the model are
+        fitted on k-1 folds of the ``groups`` (each class's runs spread over the folds), the
+        calibration map and the novelty threshold are fitted on the out-of-fold outputs of
+        every training window, and the model itself is then fitted on every window. It costs
+        k + 1 fits and uses every run for calibration, where a held-out share of a few runs
+        gives a noisy map (scikit-learn's ``CalibratedClassifierCV(ensemble=False)``).
         """
         from classifiers import calibration as cal
 
@@ -105,6 +112,11 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
             raise ValueError(f"holdout and novelty_fpr must be in (0, 1), got {holdout!r} and "
                              f"{novelty_fpr!r}")
         X_all, y_all = np.asarray(X), np.asarray(y)
+        if cv is not None:
+            if isinstance(cv, bool) or not isinstance(cv, int | np.integer) or cv < 2:
+                raise ValueError(f"cv must be an integer >= 2 (the number of cross-fitting "
+                                 f"folds) or None, got {cv!r}")
+            return self._fit_cross(X_all, y_all, calibration, groups, int(cv), novelty_fpr)
         if calibration is None and groups is None:
             self._fit_plain(X_all, y_all)
             self._fit_novelty(X_all, y_all, None, novelty_fpr)
@@ -123,6 +135,45 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         else:
             self.calibration_ = None
         self._fit_novelty(X_all[train], y_all[train], X_all[held], novelty_fpr)
+        return self
+
+    def _fit_cross(self, X: np.ndarray, y: np.ndarray, calibration: str | None,
+                   groups: np.ndarray | None, cv: int, fpr: float) -> WindowClassifier:
+        """``fit(..., cv=k)``: calibration and novelty threshold from out-of-fold outputs."""
+        from sklearn.base import clone
+
+        from classifiers import calibration as cal
+        from classifiers.novelty import threshold_at_fpr
+
+        folds = _cv_folds(y, groups, cv, self.multilabel, getattr(self, "random_state", None))
+        proba: np.ndarray | None = None
+        nov = np.full(len(y), np.nan)
+        for held in folds:
+            train = np.setdiff1d(np.arange(len(y)), held)
+            m = clone(self)
+            m._fit_plain(X[train], y[train])
+            if not self.multilabel and len(m.classes_) != len(np.unique(y)):
+                raise ValueError(f"a cross-fitting fold lacks a class ({cv} folds); "
+                                 "give each class at least 2 runs, or fewer folds")
+            Xs = m._check_X(X[held], fitting=False)
+            p = m._predict_proba(Xs)
+            if proba is None:
+                proba = np.empty((len(y), p.shape[1]))
+            proba[held] = p
+            g = m._novelty_features(X[train], y[train])
+            if g is not None:
+                nov[held] = g.score(_window_features(Xs))
+        self._fit_plain(X, y)
+        t = np.asarray(y, np.float64) if self.multilabel else np.searchsorted(self.classes_, y)
+        if calibration is not None:
+            self._set_calibrator(cal.fit_calibrator(calibration, proba, t, self.multilabel))
+        else:
+            self.calibration_ = None
+        self._fit_novelty(X, y, None, fpr)
+        if self._novelty_model is None:  # the score is a function of the calibrated output
+            nov = self._score_from_proba(self.calibrated(proba))
+        self.novelty_threshold_ = threshold_at_fpr(nov, fpr)
+        self.novelty_threshold_from_ = f"out-of-fold windows ({cv}-fold cross-fit)"
         return self
 
     def calibrate(self, X: np.ndarray, y: np.ndarray, kind: str = "temperature"
@@ -193,23 +244,37 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
 
     def _fit_novelty(self, X_train: np.ndarray, y_train: np.ndarray, X_held: np.ndarray | None,
                      fpr: float) -> None:
-        from classifiers.novelty import GaussianNovelty, threshold_at_fpr, window_features
+        from classifiers.novelty import threshold_at_fpr
 
         if self.novelty_method not in ("mahalanobis", "max_softmax"):
             raise ValueError(f"unknown novelty_method {self.novelty_method!r}; allowed: "
                              "'mahalanobis', 'max_softmax'")
-        self._novelty_model = None
-        if self.novelty_method == "mahalanobis" and not self.multilabel:
-            Xs = self._check_X(X_train, fitting=False)
-            g = GaussianNovelty().fit(window_features(Xs), np.asarray(y_train))
+        self._novelty_model = g = self._novelty_features(X_train, y_train)
+        if g is not None:
             for key, value in g.state().items():
                 setattr(self, f"novelty_{key}", value)
-            self._novelty_model = g
         ref = X_train if X_held is None else X_held
         self.novelty_threshold_ = threshold_at_fpr(self.novelty_score(ref), fpr)
         self.novelty_fpr_ = float(fpr)
         self.novelty_threshold_from_ = "training windows" if X_held is None else \
             "held-out windows"
+
+    def _novelty_features(self, X: np.ndarray, y: np.ndarray):
+        """The fitted feature-space novelty model (``mahalanobis``), or None (``max_softmax``
+        and multi-label methods score their outputs instead)."""
+        from classifiers.novelty import GaussianNovelty
+
+        if self.novelty_method != "mahalanobis" or self.multilabel:
+            return None
+        Xs = self._check_X(X, fitting=False)
+        return GaussianNovelty().fit(_window_features(Xs), np.asarray(y))
+
+    def _score_from_proba(self, p: np.ndarray) -> np.ndarray:
+        from classifiers.novelty import max_softmax_score
+
+        if self.multilabel:  # distance of each label from a sure 0 or 1, averaged
+            return np.mean(1.0 - np.abs(2.0 * p - 1.0), axis=1)
+        return max_softmax_score(p)
 
     def novelty_score(self, X: np.ndarray) -> np.ndarray:
         """How unlike every training class each window is (higher: less like any), ``[n]``."""
@@ -217,7 +282,7 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
 
     def _novelty(self, Xs: np.ndarray) -> np.ndarray:
         """``novelty_score`` of windows already reduced to the method's inputs."""
-        from classifiers.novelty import GaussianNovelty, max_softmax_score, window_features
+        from classifiers.novelty import GaussianNovelty, window_features
 
         if hasattr(self, "novelty_centres_"):
             g = getattr(self, "_novelty_model", None)
@@ -226,10 +291,7 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
                     {k: getattr(self, f"novelty_{k}") for k in
                      ("mean_", "scale_", "centres_", "precision_")})
             return g.score(window_features(Xs))
-        p = self.calibrated(self._predict_proba(Xs))
-        if self.multilabel:  # distance of each label from a sure 0 or 1, averaged
-            return np.mean(1.0 - np.abs(2.0 * p - 1.0), axis=1)
-        return max_softmax_score(p)
+        return self._score_from_proba(self.calibrated(self._predict_proba(Xs)))
 
     def predict_open(self, X: np.ndarray) -> np.ndarray:
         """``predict``, with ``unknown_label`` where the novelty score is above the threshold
@@ -366,6 +428,41 @@ def _holdout_split(y: np.ndarray, groups: np.ndarray | None, share: float, multi
             raise ValueError("every class needs at least 2 windows to hold some out for "
                              f"calibration; class {k} has {len(idx)}")
     return np.flatnonzero(~held), np.flatnonzero(held)
+
+
+def _window_features(Xs: np.ndarray) -> np.ndarray:
+    from classifiers.novelty import window_features
+
+    return window_features(Xs)
+
+
+def _cv_folds(y: np.ndarray, groups: np.ndarray | None, k: int, multilabel: bool,
+              seed) -> list[np.ndarray]:
+    """``k`` held-out index sets covering every window once: each class's groups shuffled and
+    dealt round the folds (so no fold holds all of a class with 2+ groups), or, for a class
+    with one group or none given, its windows in ``k`` contiguous stretches (neighbouring
+    windows overlap: a random deal would put near copies on both sides)."""
+    rng = np.random.default_rng(seed if isinstance(seed, int | np.integer) else 0)
+    n = len(y)
+    if groups is not None:
+        groups = np.asarray(groups)
+        if len(groups) != n:
+            raise ValueError(f"groups has {len(groups)} entries for {n} windows")
+    keys = np.zeros(n, np.int64) if multilabel else np.unique(y, return_inverse=True)[1]
+    fold = np.full(n, -1, np.int64)
+    for c in np.unique(keys):
+        idx = np.flatnonzero(keys == c)
+        gs = np.unique(groups[idx]) if groups is not None else np.zeros(0)
+        if len(gs) >= 2:
+            start = int(rng.integers(k))  # classes with few runs do not all skip one fold
+            for j, g in enumerate(rng.permutation(gs)):
+                fold[idx[groups[idx] == g]] = (start + j) % k
+        elif len(idx) >= k:
+            fold[idx] = np.arange(len(idx)) * k // len(idx)
+        else:
+            raise ValueError(f"{k}-fold cross-fitting needs at least {k} windows of every "
+                             f"class; class {c} has {len(idx)}")
+    return [np.flatnonzero(fold == f) for f in range(k) if (fold == f).any()]
 
 
 def _to_json(value, where: str):

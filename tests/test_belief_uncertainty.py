@@ -68,6 +68,36 @@ def test_calibrated_fit_saves_loads_and_lowers_held_out_nll(tmp_path) -> None:
     np.testing.assert_array_equal(back.novelty_score(Xt), cal.novelty_score(Xt))
 
 
+@pytest.mark.parametrize("method", ["sarcevic2023", "cnn1d"])
+def test_cross_fitted_calibration_uses_every_window(method: str) -> None:
+    from classifiers.base import _cv_folds
+    from classifiers.calibration import negative_log_likelihood
+
+    X, y, g = _toy(seed=1)
+    Xt, yt, _ = _toy(n_per=30, seed=2)
+    folds = _cv_folds(y, g, 3, False, 0)
+    assert sorted(np.concatenate(folds).tolist()) == list(range(len(y)))
+    for held in folds:  # whole runs held, and every class keeps runs to train on
+        assert not set(g[held]) & set(np.delete(g, held))
+        assert set(np.delete(y, held)) == set(y)
+    params = classifiers.get_class(method).test_params
+    raw = classifiers.make(method, sample_rate_hz=RATE, channels=CHANNELS, **params).fit(X, y)
+    cal = classifiers.make(method, sample_rate_hz=RATE, channels=CHANNELS, **params)
+    cal.fit(X, y, calibration="temperature", groups=g, cv=3)
+    assert cal.calibration_ == "temperature" and "3-fold" in cal.novelty_threshold_from_
+    # the model itself saw every window: same weights as a plain fit on all of them
+    np.testing.assert_array_equal(np.argmax(cal.predict_proba(Xt), 1),
+                                  np.argmax(raw.predict_proba(Xt), 1))
+    idx = np.searchsorted(cal.classes_, yt)
+    assert negative_log_likelihood(cal.predict_proba(Xt), idx) <= \
+        negative_log_likelihood(raw.predict_proba(Xt), idx) + 0.02
+    assert 0.0 < np.mean(cal.novelty_score(Xt) > cal.novelty_threshold_) < 0.2
+    with pytest.raises(ValueError, match=r"cv must be an integer >= 2.*1"):
+        cal.fit(X, y, calibration="temperature", groups=g, cv=1)
+    one_run = np.where(y == "c0", "c0/only", g)  # a class with one run: split in stretches
+    cal.fit(X, y, calibration="temperature", groups=one_run, cv=3)
+
+
 def test_bad_calibration_and_filter_input() -> None:
     X, y, g = _toy(n_per=12)
     clf = classifiers.make("svm-fft", sample_rate_hz=RATE, channels=CHANNELS)
