@@ -7,6 +7,8 @@ Numbers: docs/results/2026-12-13-classifier-latency.md.
 * sarcevic2023 streaming time-domain features: seconds per sample per channel, amortised, fed in
   blocks of 1, 8 (a 400 Hz stream read by a 50 Hz controller) and 400 samples; also the whole
   ``OnlineClassifier.update`` (features + MLP at every 0.05 s hop).
+* filters: ``OnlineClassifier.update`` per control step (8 samples of a 400 Hz stream) with the
+  EMA, the Bayes filter, and the Bayes filter + novelty; the extra microseconds of each.
 * bai2019: one 1 s, 100 Hz, 3-axis window through ``predict_proba`` (target < 100 us).
 * fusion2025: one 0.5 s, 50 Hz window of 24 channels (acc, gyro, foot velocities, command)
   through ``predict_proba``, with the small heatmap backbone and with the default ResNet-18
@@ -14,9 +16,10 @@ Numbers: docs/results/2026-12-13-classifier-latency.md.
 * tcn: one 1.7 s, 100 Hz BorealTC window (acc + gyro, + the eight motor channels) through
   ``predict_proba``, default size (the time does not depend on the weights).
 * ``--loop``: the rover with a ``sarcevic2023`` belief in the loop, IMU only and IMU + motor
-  channels, against bare physics (``bench/env_step.py``'s method; needs MuJoCo). The models
-  are fitted on a short rover recording made here (0.5 s windows, as BENCHMARKS.md's belief
-  row).
+  channels, with the EMA or the Bayes filter (and novelty), against bare physics
+  (``bench/env_step.py``'s method; needs MuJoCo). The models are fitted on a short rover
+  recording made here (0.5 s windows, as BENCHMARKS.md's belief row), temperature-calibrated
+  on held-out runs.
 """
 
 from __future__ import annotations
@@ -89,6 +92,38 @@ def bench_sarcevic(seconds: float = 10.0) -> dict:
             online.update(stream[i : i + 8])
 
     out["online_update_us_per_sample_channel_block8"] = 1e6 * best_of(loop, 3) / (n * C)
+    return out
+
+
+def bench_filters(seconds: float = 20.0) -> dict:
+    """``OnlineClassifier.update`` per 8-sample block (a 400 Hz stream, 50 Hz control) of a
+    calibrated sarcevic2023 model: EMA, Bayes filter, Bayes + novelty; the extra cost of the
+    filter and of novelty per control step."""
+    rate, rng = 400.0, np.random.default_rng(0)
+    X = rng.normal(size=(240, 200, 6))
+    X[120:] *= 1.5
+    y = np.repeat(["a", "b"], 120)
+    groups = np.repeat(np.arange(8), 30)
+    clf = classifiers.make("sarcevic2023", sample_rate_hz=rate, channels=IMU, hidden_sizes=(10,),
+                           restarts=1, max_epochs=5, random_state=0)
+    clf.fit(X, y, calibration="temperature", groups=groups)
+    stream = rng.normal(size=(int(seconds * rate), 6))
+    steps = len(stream) // 8
+    out = {}
+    for label, kw in (("ema", {}), ("bayes", {"bayes_switch": 0.01}),
+                      ("bayes_novelty", {"bayes_switch": 0.01, "novelty": True})):
+        online = OnlineClassifier(clf, rate, IMU, hop_s=0.05, **kw)
+
+        def loop(online=online):
+            online.reset()
+            for i in range(0, steps * 8, 8):
+                online.update(stream[i : i + 8])
+
+        out[f"online_{label}_us_per_control_step"] = 1e6 * best_of(loop, 5) / steps
+    base = out["online_ema_us_per_control_step"]
+    out["bayes_filter_extra_us_per_step"] = out["online_bayes_us_per_control_step"] - base
+    out["novelty_extra_us_per_step"] = (out["online_bayes_novelty_us_per_control_step"]
+                                        - out["online_bayes_us_per_control_step"])
     return out
 
 
@@ -178,21 +213,32 @@ def bench_motor_loop(steps: int = 1500, repeats: int = 3) -> dict:
         data = collect("rover", "sarcevic2023", speeds=[0.6, 1.4], runs=1, seconds=20,
                        out=Path(tmp) / "rover.h5", seed=0, progress=False)
         params = {"hidden_sizes": (10,), "restarts": 1, "max_epochs": 30}
-        cases = {"none": None, "imu": params, "imu+motor": {**params,
-                                                            "motor_channels": MOTOR_CHANNELS}}
+        motor = {**params, "motor_channels": MOTOR_CHANNELS}
+        bayes = {"filter": "bayes"}
+        # label: (classifier params, TerrainBelief options); EMA filter unless said
+        cases = {"none": (None, None), "imu": (params, None), "imu+motor": (motor, None),
+                 "imu_bayes": (params, bayes), "imu_bayes_novelty": (params, {**bayes,
+                                                                          "novelty": True}),
+                 "imu+motor_bayes": (motor, bayes)}
         ds = load_dataset(data)
         w = make_windows(ds, 0.5, 0.05)
-        for label, p in cases.items():
+        models: dict[str, str] = {}
+        for label, (p, opts) in cases.items():
             belief = None
-            if p is not None:  # fitted on every window: only the timing matters here
-                clf = classifiers.make("sarcevic2023", sample_rate_hz=ds.sample_rate_hz,
-                                       channels=ds.channels, random_state=0, **p).fit(w.X, w.y)
-                belief = str(Path(tmp) / f"{label}.safetensors")
-                io.save(clf, belief)
-                out[f"loop_{label}_channels"] = len(clf.used_channels_)
+            if p is not None:  # only the timing matters here: calibrated on held-out runs
+                key = "motor" if "motor_channels" in p else "imu"
+                if key not in models:
+                    clf = classifiers.make("sarcevic2023", sample_rate_hz=ds.sample_rate_hz,
+                                           channels=ds.channels, random_state=0, **p)
+                    clf.fit(w.X, w.y, calibration="temperature", groups=w.groups)
+                    models[key] = str(Path(tmp) / f"{key}.safetensors")
+                    io.save(clf, models[key])
+                    out[f"loop_{key}_channels"] = len(clf.used_channels_)
+                belief = models[key]
             r = env_step.bench_env(
-                lambda b=belief: gym.make("terrain_env/Rover-v0", layout="sarcevic2023",
-                                          belief=b), act, steps, repeats)
+                lambda b=belief, o=opts: gym.make("terrain_env/Rover-v0", layout="sarcevic2023",
+                                                  belief=b, belief_kwargs=o), act, steps,
+                repeats)
             out[f"loop_{label}_env_step_us"] = r["env_step_us"]
             out[f"loop_{label}_bare_us"] = r["bare_us"]
             out[f"loop_{label}_ratio"] = r["ratio"]
@@ -205,11 +251,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--loop", action="store_true", help="also the rover with a belief in the "
                     "loop, IMU only and IMU + motor (needs MuJoCo; about a minute)")
-    ap.add_argument("--only", nargs="+", choices=("sarcevic", "bai", "fusion", "tcn"),
-                    default=("sarcevic", "bai", "fusion", "tcn"))
+    names = ("sarcevic", "filters", "bai", "fusion", "tcn")
+    ap.add_argument("--only", nargs="+", choices=names, default=names)
     args = ap.parse_args()
-    benches = {"sarcevic": bench_sarcevic, "bai": bench_bai, "fusion": bench_fusion,
-               "tcn": bench_tcn}
+    benches = {"sarcevic": bench_sarcevic, "filters": bench_filters, "bai": bench_bai,
+               "fusion": bench_fusion, "tcn": bench_tcn}
     results = {"cpu": cpu_model(), "threads": 1, "numpy": np.__version__}
     for name in args.only:
         results.update(benches[name]())

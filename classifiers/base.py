@@ -162,7 +162,7 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
             proba[held] = p
             g = m._novelty_features(X[train], y[train])
             if g is not None:
-                nov[held] = g.score(_window_features(Xs))
+                nov[held] = g.score(m.novelty_inputs(Xs))
         self._fit_plain(X, y)
         t = np.asarray(y, np.float64) if self.multilabel else np.searchsorted(self.classes_, y)
         if calibration is not None:
@@ -267,7 +267,7 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         if self.novelty_method != "mahalanobis" or self.multilabel:
             return None
         Xs = self._check_X(X, fitting=False)
-        return GaussianNovelty().fit(_window_features(Xs), np.asarray(y))
+        return GaussianNovelty().fit(self.novelty_inputs(Xs), np.asarray(y))
 
     def _score_from_proba(self, p: np.ndarray) -> np.ndarray:
         from classifiers.novelty import max_softmax_score
@@ -280,17 +280,29 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         """How unlike every training class each window is (higher: less like any), ``[n]``."""
         return self._novelty(self._check_X(X, fitting=False))
 
+    def novelty_inputs(self, Xs: np.ndarray) -> np.ndarray:
+        """Feature vectors ``[n, d]`` the Mahalanobis novelty is fitted on, from windows already
+        reduced to the method's inputs: generic vibration features (per channel: mean, std,
+        RMS of the first difference, log power in 4 bands) unless a method has its own."""
+        from classifiers.novelty import window_features
+
+        return window_features(Xs)
+
+    def _novelty_model_loaded(self):
+        """The fitted ``GaussianNovelty`` (rebuilt from the saved arrays after a load)."""
+        from classifiers.novelty import GaussianNovelty
+
+        g = getattr(self, "_novelty_model", None)
+        if g is None:
+            g = self._novelty_model = GaussianNovelty.from_state(
+                {k: getattr(self, f"novelty_{k}") for k in
+                 ("mean_", "scale_", "centres_", "precision_")})
+        return g
+
     def _novelty(self, Xs: np.ndarray) -> np.ndarray:
         """``novelty_score`` of windows already reduced to the method's inputs."""
-        from classifiers.novelty import GaussianNovelty, window_features
-
         if hasattr(self, "novelty_centres_"):
-            g = getattr(self, "_novelty_model", None)
-            if g is None:
-                g = self._novelty_model = GaussianNovelty.from_state(
-                    {k: getattr(self, f"novelty_{k}") for k in
-                     ("mean_", "scale_", "centres_", "precision_")})
-            return g.score(window_features(Xs))
+            return self._novelty_model_loaded().score(self.novelty_inputs(Xs))
         return self._score_from_proba(self.calibrated(self._predict_proba(Xs)))
 
     def predict_open(self, X: np.ndarray) -> np.ndarray:
@@ -428,12 +440,6 @@ def _holdout_split(y: np.ndarray, groups: np.ndarray | None, share: float, multi
             raise ValueError("every class needs at least 2 windows to hold some out for "
                              f"calibration; class {k} has {len(idx)}")
     return np.flatnonzero(~held), np.flatnonzero(held)
-
-
-def _window_features(Xs: np.ndarray) -> np.ndarray:
-    from classifiers.novelty import window_features
-
-    return window_features(Xs)
 
 
 def _cv_folds(y: np.ndarray, groups: np.ndarray | None, k: int, multilabel: bool,

@@ -40,10 +40,15 @@ class GaussianNovelty:
         return self
 
     def score(self, features: np.ndarray) -> np.ndarray:
-        Z = (np.asarray(features, np.float64) - self.mean_) / self.scale_
-        d = Z[:, None, :] - self.centres_[None, :, :]
-        m = np.einsum("nkd,de,nke->nk", d, self.precision_, d)
-        return np.sqrt(np.maximum(m.min(axis=1), 0.0))
+        # (z - c)' P (z - c) = |L'z - L'c|^2 with P = L L': one matrix product per window
+        w = getattr(self, "_whiten", None)
+        if w is None:
+            L = np.linalg.cholesky(self.precision_)
+            w = self._whiten = (L, self.centres_ @ L)
+        L, centres = w
+        Z = ((np.asarray(features, np.float64) - self.mean_) / self.scale_) @ L
+        m = ((Z[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2)
+        return np.sqrt(m.min(axis=1))
 
     def state(self) -> dict[str, np.ndarray]:
         return {k: getattr(self, k) for k in ("mean_", "scale_", "centres_", "precision_")}

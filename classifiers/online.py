@@ -250,7 +250,9 @@ class OnlineClassifier:
         novelty flags (0 without novelty)."""
         m = self.n_known
         buf = idx = None
-        if self._extractor is None or self.novelty:
+        streamed_novelty = self.novelty and self._extractor is not None and \
+            hasattr(self.clf, "novelty_from_streaming") and hasattr(self.clf, "novelty_centres_")
+        if self._extractor is None or (self.novelty and not streamed_novelty):
             buf = np.concatenate([self._tail, x])  # the last window - 1 samples, then the new
             start0 = self._n - len(self._tail)  # global index of buf[0]
             self._tail = buf[max(len(buf) - (self.window - 1), 0):]
@@ -266,7 +268,10 @@ class OnlineClassifier:
             proba = np.array([self._predict_one(buf[i]) for i in idx])
         proba = proba.reshape(len(ends), m)
         flags = np.zeros(len(ends))
-        if self.novelty and len(ends):
+        if streamed_novelty and len(ends):
+            scores = np.array([self.clf.novelty_from_streaming(f[None])[0] for f in feats])
+            flags = (scores > self.clf.novelty_threshold_).astype(float)
+        elif self.novelty and len(ends):
             if idx is None:
                 idx = (np.asarray(ends) - start0)[:, None] + np.arange(-self.window + 1, 1)[None]
             scores = self.clf._novelty(buf[idx])

@@ -231,3 +231,12 @@ class Sarcevic2023Classifier(WindowClassifier):
     def proba_from_streaming(self, feats: np.ndarray) -> np.ndarray:
         """Output ``[m, C, 9]`` of :class:`StreamingTDF` -> probabilities."""
         return self.proba_from_features(self._assemble(feats, None))
+
+    def novelty_inputs(self, Xs: np.ndarray) -> np.ndarray:
+        """The model's own (unstandardised) feature vectors: the novelty sees what the MLP
+        sees, and online it costs no second pass over the window."""
+        return self.extract(Xs)
+
+    def novelty_from_streaming(self, feats: np.ndarray) -> np.ndarray:
+        """Output ``[m, C, 9]`` of :class:`StreamingTDF` -> ``novelty_score`` ``[m]``."""
+        return self._novelty_model_loaded().score(self._assemble(feats, None))
