@@ -153,6 +153,9 @@ class OnlineClassifier:
             raise ValueError(f"the stream lacks channels {missing} that {type(window_clf).__name__}"
                              f" reads; stream channels: {list(self.channels)}")
         self._cols = np.array([self.channels.index(c) for c in needed], dtype=np.int64)
+        p = self._plan
+        # stream columns of each input, of the derived inputs' positions and second columns
+        self._direct = (self._cols[p._first], p._dpos, self._cols[p._dsecond])
         self.classes = tuple(str(c) for c in window_clf.classes_)
         if bayes_switch is not None and not (isinstance(bayes_switch, int | float)
                                              and 0 <= bayes_switch < 1):
@@ -207,10 +210,21 @@ class OnlineClassifier:
         self.entropy = float("nan")
 
     def update(self, samples: np.ndarray) -> np.ndarray | None:
-        samples = np.asarray(samples, dtype=np.float64)
+        samples = np.asarray(samples)
         if samples.ndim != 2 or samples.shape[1] != len(self.channels):
             raise ValueError(f"expected samples [n, {len(self.channels)}], got {samples.shape}")
-        x = self._plan.apply(self.resampler.update(samples[:, self._cols]))
+        if self.resampler.L == self.resampler.M == 1:
+            # same rate: the column choice and the derived channels in one gather (float64
+            # sums of the same values, so identical to selecting, converting, then the plan)
+            self.resampler.n_in += len(samples)
+            self.resampler.n_out += len(samples)
+            x = samples.take(self._direct[0], axis=1).astype(np.float64)
+            if len(self._direct[1]):
+                x[:, self._direct[1]] += self._plan._dsign * samples.take(
+                    self._direct[2], axis=1).astype(np.float64)
+        else:
+            x = self._plan.apply(self.resampler.update(
+                samples[:, self._cols].astype(np.float64)))
         ends, proba, flags = self._windows(x)
         self._n += len(x)
         self.events, self.raw_events = [], []
