@@ -88,8 +88,9 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
             novelty_fpr: float = 0.05, cv: int | None = None) -> WindowClassifier:
         """Fit on windows ``X`` [n, T, C] and labels ``y``.
 
-        ``calibration`` ("temperature", "isotonic" or None) and a novelty threshold are fitted
-        on a held-out part of the training windows: a ``holdout`` share of each class's
+        ``calibration`` ("temperature", "temperature-floor", "isotonic" or None) and a
+        novelty threshold are fitted on a held-out part of the training windows: a
+        ``holdout`` share of each class's
         ``groups`` (run ids; windows of one run stay together), or of its windows when a class
         has a single group or no groups are given. The model is then fitted on the rest only.
         With ``calibration=None`` and no ``groups`` the model uses every window, and the
@@ -222,6 +223,8 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
 
     # -- calibration and novelty ---------------------------------------------------------------
     def _set_calibrator(self, c) -> None:
+        for key in ("temperature", "iso_x", "iso_y", "floor"):  # none left from an earlier map
+            self.__dict__.pop(f"calibration_{key}_", None)
         for key, value in c.state().items():
             setattr(self, "calibration_" if key == "kind" else f"calibration_{key}_", value)
         self.calibration_multilabel_ = bool(self.multilabel)
@@ -239,7 +242,8 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
                 self.calibration_, bool(getattr(self, "calibration_multilabel_", False)),
                 getattr(self, "calibration_temperature_", None),
                 getattr(self, "calibration_iso_x_", None),
-                getattr(self, "calibration_iso_y_", None))
+                getattr(self, "calibration_iso_y_", None),
+                getattr(self, "calibration_floor_", None))
         return c(proba)
 
     def _fit_novelty(self, X_train: np.ndarray, y_train: np.ndarray, X_held: np.ndarray | None,

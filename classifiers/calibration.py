@@ -7,6 +7,11 @@ on any classifier's probabilities, so every method calibrates the same way:
 * ``temperature``: ``p_T = softmax(log p / T)`` (one T, fitted by NLL on held-out windows;
   per-label sigmoids ``sigmoid(logit p / T)`` for a multi-label method). It keeps the argmax,
   so accuracy is unchanged; the standard fix for over-confident networks.
+* ``temperature-floor``: temperature scaling mixed with a uniform floor,
+  ``(1 - e) p_T + e / K``, both fitted by NLL. A model that is confidently wrong on some runs
+  (a true class at 1e-6) drives plain temperature scaling to a large T that flattens every
+  window; the floor absorbs those windows instead. It keeps the argmax, and no class is ever
+  ruled out, which a Bayes filter in the loop needs to recover from one bad window.
 * ``isotonic``: a monotone map per class (scikit-learn's ``IsotonicRegression``) of the
   one-vs-rest probability, rows renormalised; more flexible, needs more held-out windows.
 
@@ -22,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-CALIBRATIONS = ("temperature", "isotonic")
+CALIBRATIONS = ("temperature", "temperature-floor", "isotonic")
 _EPS = 1e-12
 
 
@@ -59,13 +64,18 @@ class Calibrator:
     temperature: np.ndarray | None = None  # [1] or [n_labels]
     iso_x: np.ndarray | None = None  # [n_classes, n_points], padded by repeating the last point
     iso_y: np.ndarray | None = None
+    floor: np.ndarray | None = None  # [1]: the uniform share e of temperature-floor
 
     def __call__(self, proba: np.ndarray) -> np.ndarray:
         p = np.asarray(proba, dtype=np.float64)
-        if self.kind == "temperature":
+        if self.kind in ("temperature", "temperature-floor"):
             if self.multilabel:
                 return _sigmoid_t(_logit(p), self.temperature)
-            return _softmax_t(np.log(np.clip(p, _EPS, None)), float(self.temperature[0]))
+            q = _softmax_t(np.log(np.clip(p, _EPS, None)), float(self.temperature[0]))
+            if self.floor is not None:
+                e = float(self.floor[0])
+                q = (1.0 - e) * q + e / q.shape[1]
+            return q
         out = np.empty_like(p)
         for k in range(p.shape[1]):
             out[:, k] = np.interp(p[:, k], self.iso_x[k], self.iso_y[k])
@@ -78,7 +88,7 @@ class Calibrator:
     # -- persistence: plain arrays, so classifiers.io saves them --------------------------------
     def state(self) -> dict[str, np.ndarray | str | bool]:
         out: dict = {"kind": self.kind, "multilabel": bool(self.multilabel)}
-        for key in ("temperature", "iso_x", "iso_y"):
+        for key in ("temperature", "iso_x", "iso_y", "floor"):
             if getattr(self, key) is not None:
                 out[key] = np.asarray(getattr(self, key), np.float64)
         return out
@@ -87,7 +97,7 @@ class Calibrator:
     def from_state(cls, state: dict) -> Calibrator:
         return cls(kind=str(state["kind"]), multilabel=bool(state["multilabel"]),
                    temperature=state.get("temperature"), iso_x=state.get("iso_x"),
-                   iso_y=state.get("iso_y"))
+                   iso_y=state.get("iso_y"), floor=state.get("floor"))
 
 
 def fit_calibrator(kind: str, proba: np.ndarray, y: np.ndarray,
@@ -100,6 +110,9 @@ def fit_calibrator(kind: str, proba: np.ndarray, y: np.ndarray,
     if p.ndim != 2 or len(p) < 2:
         raise ValueError(f"calibration needs at least 2 held-out windows [n, K], got {p.shape}")
     if multilabel:
+        if kind == "temperature-floor":
+            raise ValueError("temperature-floor is for class probabilities; a multi-label "
+                             "method takes 'temperature' or 'isotonic'")
         t = np.asarray(y, dtype=np.float64)
         if t.shape != p.shape:
             raise ValueError(f"multi-label truth must have the shape of proba {p.shape}, "
@@ -115,12 +128,36 @@ def fit_calibrator(kind: str, proba: np.ndarray, y: np.ndarray,
 
         res = minimize_scalar(nll_at, bounds=(math.log(0.05), math.log(20.0)), method="bounded")
         return Calibrator("temperature", temperature=np.array([math.exp(res.x)]))
+    if kind == "temperature-floor":
+        return _fit_floor(p, yi)
     xs, ys = [], []
     for k in range(p.shape[1]):
         x_k, y_k = _isotonic_points(p[:, k], (yi == k).astype(np.float64))
         xs.append(x_k)
         ys.append(y_k)
     return Calibrator("isotonic", iso_x=_pad(xs), iso_y=_pad(ys))
+
+
+def _fit_floor(p: np.ndarray, yi: np.ndarray) -> Calibrator:
+    """Temperature in [0.05, 20] and floor share in [0, 0.5] minimising NLL (Nelder-Mead on
+    log T and logit e, from T = 1, e = 2 %)."""
+    from scipy.optimize import minimize
+
+    logp, k, rows = np.log(np.clip(p, _EPS, None)), p.shape[1], np.arange(len(yi))
+
+    def unpack(th: np.ndarray) -> tuple[float, float]:
+        t = math.exp(min(max(th[0], math.log(0.05)), math.log(20.0)))
+        return t, 0.5 / (1.0 + math.exp(-th[1]))
+
+    def nll(th: np.ndarray) -> float:
+        t, e = unpack(th)
+        q = (1.0 - e) * _softmax_t(logp, t)[rows, yi] + e / k
+        return -float(np.mean(np.log(np.clip(q, _EPS, None))))
+
+    res = minimize(nll, np.array([0.0, math.log(0.02 / 0.48)]), method="Nelder-Mead",
+                   options={"xatol": 1e-4, "fatol": 1e-7})
+    t, e = unpack(res.x)
+    return Calibrator("temperature-floor", temperature=np.array([t]), floor=np.array([e]))
 
 
 def _fit_multilabel(kind: str, p: np.ndarray, t: np.ndarray) -> Calibrator:

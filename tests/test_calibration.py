@@ -35,6 +35,29 @@ def test_calibration_lowers_nll_and_ece_of_an_overconfident_model(kind: str) -> 
     np.testing.assert_array_equal(back(p), c(p))
 
 
+def test_floor_absorbs_confident_errors_that_flatten_plain_temperature() -> None:
+    """Right 85 % of the time at 0.9; the rest confidently wrong (true class at 1e-6)."""
+    rng = np.random.default_rng(3)
+    n, k = 6000, 5
+    y = rng.integers(0, k, n)
+    pick = np.where(rng.random(n) < 0.85, y, (y + 1) % k)
+    p = np.full((n, k), 0.1 / (k - 1))
+    p[np.arange(n), pick] = 0.9
+    wrong = pick != y
+    p[wrong] = np.where(np.arange(k) == pick[wrong, None], 1 - 1e-6 * (k - 1), 1e-6)
+    fit, test = slice(0, 3000), slice(3000, None)
+    plain = cal.fit_calibrator("temperature", p[fit], y[fit])
+    floor = cal.fit_calibrator("temperature-floor", p[fit], y[fit])
+    m_plain = cal.calibration_metrics(plain(p[test]), y[test])
+    m_floor = cal.calibration_metrics(floor(p[test]), y[test])
+    assert plain.temperature[0] > 2  # the tail drives T up and flattens every window
+    assert 0.05 < floor.floor[0] < 0.4
+    assert m_floor["nll"] < m_plain["nll"] and m_floor["ece"] < m_plain["ece"]
+    assert (floor(p).min() > 0.01) and np.array_equal(floor(p).argmax(1), p.argmax(1))
+    with pytest.raises(ValueError, match="temperature-floor is for class probabilities"):
+        cal.fit_calibrator("temperature-floor", p[:, :2], np.zeros((n, 2)), multilabel=True)
+
+
 def test_metrics_by_hand() -> None:
     p = np.array([[0.8, 0.2], [0.6, 0.4], [0.3, 0.7]])
     y = np.array([0, 1, 1])

@@ -45,7 +45,7 @@ Both options together print both tables."""
 
 DATASET_PROTOCOLS = ("run", "block")  # classifiers.borealtc.PROTOCOLS (no heavy import here)
 CHANNEL_SETS = ("imu", "imu+motor")  # classifiers.evaluate.CHANNEL_SETS
-CALIBRATIONS = ("temperature", "isotonic")  # classifiers.calibration.CALIBRATIONS
+CALIBRATIONS = ("temperature", "temperature-floor", "isotonic")  # classifiers.calibration
 UNCERTAINTY_METHODS = ("svm-fft", "rf-tdf", "sarcevic2023", "bai2019")  # uncertainty.FAST_METHODS
 FOLD_SEED = 21  # the seed of the folds (the BorealTC paper's)
 #: default window (s) of the fitted methods on an HDF5 dataset (as ``terrain-env train``)
