@@ -130,8 +130,9 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
             t_held = np.asarray(y_all[held], np.float64)
         else:
             t_held = np.searchsorted(self.classes_, y_all[held])
+        p = self._predict_proba(self._check_X(X_all[held], fitting=False))
+        self._calibration_set = (p, t_held)  # for _recalibrate; not saved
         if calibration is not None:
-            p = self._predict_proba(self._check_X(X_all[held], fitting=False))
             self._set_calibrator(cal.fit_calibrator(calibration, p, t_held, self.multilabel))
         else:
             self.calibration_ = None
@@ -166,6 +167,7 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
                 nov[held] = g.score(m.novelty_inputs(Xs))
         self._fit_plain(X, y)
         t = np.asarray(y, np.float64) if self.multilabel else np.searchsorted(self.classes_, y)
+        self._calibration_set = (proba, t)  # for _recalibrate; not saved
         if calibration is not None:
             self._set_calibrator(cal.fit_calibrator(calibration, proba, t, self.multilabel))
         else:
@@ -175,6 +177,21 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
             nov = self._score_from_proba(self.calibrated(proba))
         self.novelty_threshold_ = threshold_at_fpr(nov, fpr)
         self.novelty_threshold_from_ = f"out-of-fold windows ({cv}-fold cross-fit)"
+        return self
+
+    def _recalibrate(self, kind: str | None) -> WindowClassifier:
+        """Refit the calibration map (``kind``, or None for none) on the held-out or
+        out-of-fold outputs kept from the last ``fit(..., groups=)`` or ``fit(..., cv=)``;
+        the model and the novelty threshold stay as they are."""
+        from classifiers import calibration as cal
+
+        kept = getattr(self, "_calibration_set", None)
+        if kept is None:
+            raise ValueError("no held-out outputs kept: fit with groups= or cv= first")
+        if kind is None:
+            self.calibration_ = None
+        else:
+            self._set_calibrator(cal.fit_calibrator(kind, kept[0], kept[1], self.multilabel))
         return self
 
     def calibrate(self, X: np.ndarray, y: np.ndarray, kind: str = "temperature"

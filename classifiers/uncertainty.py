@@ -96,18 +96,28 @@ def _fit_kwargs(cv: int | None) -> dict:
 
 
 def calibration_eval(data: Dataset | str | os.PathLike, methods: Sequence[str] = FAST_METHODS,
-                     calibration: str = "temperature", n_splits: int = 5,
+                     calibration: str | Sequence[str] = "temperature", n_splits: int = 5,
                      max_folds: int | None = None, random_state: int = 0, fold_seed: int = 21,
                      params: dict[str, dict] | None = None, cv: int | None = None,
                      window_s: float = borealtc.PAPER_WINDOW_S,
                      hop_s: float = borealtc.PAPER_HOP_S) -> list[dict]:
-    """Per method: accuracy and ECE (15 bins), Brier and NLL before and after ``calibration``,
-    mean over run-held-out folds of ``window_s``-second windows every ``hop_s`` seconds.
+    """Per method and calibration map: accuracy and ECE (15 bins), Brier and NLL before and
+    after calibration on run-held-out test folds of ``window_s``-second windows every
+    ``hop_s`` seconds: the mean over folds (``ece_raw``, ``ece_calibrated``, ...) and over the
+    pooled test windows of every fold (``..._pooled``).
 
-    The calibration map is fitted on a held-out share of the training runs; ``cv=k`` cross-fits
-    it on k folds of them instead (``WindowClassifier.fit(cv=k)``), and the uncalibrated model
-    it is compared with is then fitted on every training window, as the cross-fitted one is.
+    The map is fitted on a held-out share of the training runs (the model on the rest), or
+    with ``cv=k`` cross-fitted on k folds of them (the model on every training window). One
+    fit per fold serves every map in ``calibration`` (a name or a list): the uncalibrated
+    model is the same fitted model without its map.
     """
+    from classifiers.calibration import CALIBRATIONS
+
+    kinds = [calibration] if isinstance(calibration, str) else list(calibration)
+    bad = [k for k in kinds if k not in CALIBRATIONS]
+    if bad or not kinds:
+        raise ValueError(f"calibration must be one or more of {list(CALIBRATIONS)}, got "
+                         f"{calibration!r}")
     data = _data(data)
     splits = _splits(data, n_splits, fold_seed, max_folds, window_s, hop_s)
     for f, (_, ytr, _, yte, _, _) in enumerate(splits):
@@ -119,26 +129,33 @@ def calibration_eval(data: Dataset | str | os.PathLike, methods: Sequence[str] =
     rows = []
     for name in methods:
         kw = {**_params(name), **(params or {}).get(name, {})}
-        before, after, acc_b, acc_a = [], [], [], []
+        per_fold: dict = {k: [] for k in [None, *kinds]}
+        pooled: dict = {k: [] for k in [None, *kinds]}
+        truth = []
         for Xtr, ytr, Xte, yte, gtr, _ in splits:
-            for calib, out, acc in ((None, before, acc_b), (calibration, after, acc_a)):
-                clf = classifiers.make(name, sample_rate_hz=data.sample_rate_hz,
-                                       channels=data.channels, random_state=random_state, **kw)
-                if calib is None and cv is not None:
-                    clf.fit(Xtr, ytr)  # every training window, as the cross-fitted model
-                else:
-                    clf.fit(Xtr, ytr, calibration=calib, groups=gtr,
-                            **(_fit_kwargs(cv) if calib is not None else {}))
-                p = clf.predict_proba(Xte)
-                idx = np.searchsorted(clf.classes_, yte)
-                out.append(calibration_metrics(p, idx, n_bins=15))
-                acc.append(float(np.mean(clf.classes_[p.argmax(1)] == yte)))
-        row = {"method": name, "calibration": calibration, "cv": cv, "folds": len(splits),
-               "accuracy_raw": float(np.mean(acc_b)), "accuracy_calibrated": float(np.mean(acc_a))}
-        for key in ("ece", "brier", "nll"):
-            row[f"{key}_raw"] = float(np.mean([m[key] for m in before]))
-            row[f"{key}_calibrated"] = float(np.mean([m[key] for m in after]))
-        rows.append(row)
+            clf = classifiers.make(name, sample_rate_hz=data.sample_rate_hz,
+                                   channels=data.channels, random_state=random_state, **kw)
+            clf.fit(Xtr, ytr, calibration=kinds[0], groups=gtr, **_fit_kwargs(cv))
+            idx = np.searchsorted(clf.classes_, yte)
+            truth.append(idx)
+            for kind in [None, *kinds]:
+                p = clf._recalibrate(kind).predict_proba(Xte)
+                m = calibration_metrics(p, idx, n_bins=15)
+                m["accuracy"] = float(np.mean(p.argmax(1) == idx))
+                per_fold[kind].append(m)
+                pooled[kind].append(p)
+        y_all = np.concatenate(truth)
+        raw_pool = calibration_metrics(np.concatenate(pooled[None]), y_all, n_bins=15)
+        for kind in kinds:
+            row = {"method": name, "calibration": kind, "cv": cv, "folds": len(splits)}
+            cal_pool = calibration_metrics(np.concatenate(pooled[kind]), y_all, n_bins=15)
+            for key in ("accuracy", "ece", "brier", "nll"):
+                row[f"{key}_raw"] = float(np.mean([m[key] for m in per_fold[None]]))
+                row[f"{key}_calibrated"] = float(np.mean([m[key] for m in per_fold[kind]]))
+            for key in ("ece", "brier", "nll"):
+                row[f"{key}_raw_pooled"] = float(raw_pool[key])
+                row[f"{key}_calibrated_pooled"] = float(cal_pool[key])
+            rows.append(row)
     return rows
 
 
@@ -217,12 +234,17 @@ def format_open_set(rows: list[dict]) -> str:
 
 def format_calibration(rows: list[dict]) -> str:
     """Markdown table of :func:`calibration_eval` rows: each metric before -> after."""
-    lines = ["| method | calibration | folds | accuracy | ECE (15 bins) | Brier | NLL |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["| method | calibration | folds | accuracy | ECE (15 bins) | ECE, pooled folds | "
+             "Brier | NLL |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         how = r["calibration"] + (f" ({r['cv']}-fold cross-fit)" if r.get("cv") else "")
         cells = [f"{r[f'{k}_raw']:.3f} -> {r[f'{k}_calibrated']:.3f}"
-                 for k in ("accuracy", "ece", "brier", "nll")]
+                 for k in ("accuracy", "ece")]
+        if "ece_raw_pooled" in r:
+            cells.append(f"{r['ece_raw_pooled']:.3f} -> {r['ece_calibrated_pooled']:.3f}")
+        else:
+            cells.append("-")
+        cells += [f"{r[f'{k}_raw']:.3f} -> {r[f'{k}_calibrated']:.3f}" for k in ("brier", "nll")]
         lines.append(f"| {r['method']} | {how} | {r['folds']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -181,3 +181,25 @@ def test_calibration_and_open_set_protocols_on_a_toy_dataset() -> None:
     rows = open_set(data, ["svm-fft"], max_folds=2)
     assert [r["held_out"] for r in rows] == ["A", "B", "C"]
     assert min(r["auroc"] for r in rows) > 0.8
+
+
+def test_one_fit_per_fold_serves_every_calibration_map() -> None:
+    from classifiers.calibration import CALIBRATIONS
+    from classifiers.uncertainty import calibration_eval
+
+    data = _toy_dataset()
+    rows = calibration_eval(data, ["sarcevic2023"], list(CALIBRATIONS), max_folds=2, cv=2,
+                            params={"sarcevic2023": {"hidden_sizes": (5,), "restarts": 1,
+                                                     "max_epochs": 20}})
+    assert [r["calibration"] for r in rows] == list(CALIBRATIONS)
+    for r in rows:  # the same uncalibrated model under every map; argmax kept by temperature
+        assert r["ece_raw"] == rows[0]["ece_raw"] and r["ece_raw_pooled"] == \
+            rows[0]["ece_raw_pooled"]
+        assert 0 <= r["ece_calibrated_pooled"] <= 1 and r["cv"] == 2
+    assert rows[0]["accuracy_calibrated"] == rows[0]["accuracy_raw"]
+    with pytest.raises(ValueError, match="calibration must be one or more of"):
+        calibration_eval(data, ["svm-fft"], ["plat"])
+    X, y, g = _toy(n_per=12)
+    clf = classifiers.make("svm-fft", sample_rate_hz=RATE, channels=CHANNELS).fit(X, y)
+    with pytest.raises(ValueError, match="no held-out outputs kept"):
+        clf._recalibrate("temperature")

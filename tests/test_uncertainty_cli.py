@@ -169,7 +169,7 @@ BAD = [
     (["--dataset", "TREE", "--calibration", "temperature", "--protocol", "block"],
      "--calibration uses the run protocol and IMU channels; got --protocol block"),
     (["--dataset", "D.h5", "--cv", "3"], "--cv 3 cross-fits the calibration map: give "
-     "--calibration temperature|isotonic"),
+     "--calibration temperature|temperature-floor|isotonic"),
     (["--dataset", "D.h5", "--open-set", "--folds", "2", "--max-folds", "3"],
      "--max-folds 3 is more than --folds 2"),
     (["--dataset", "D.h5", "--open-set", "--methods", "rf-tdf", "--params",

@@ -39,8 +39,9 @@ skipped with a warning.
 run-held-out folds (BorealTC: IMU only): --open-set leaves each class out in turn (at least 3
 classes), trains without it and scores how well novelty_score tells its test windows from the
 known classes' (AUROC, FPR at 95 % TPR; one row per method and held-out class, then the
-method's mean); --calibration KIND prints ECE (15 bins), Brier and NLL before and after
-calibrating with KIND on held-out training runs (--cv K: cross-fitted on K folds of them).
+method's mean); --calibration KIND [KIND ...] prints ECE (15 bins), Brier and NLL before and after
+calibrating with each KIND on held-out training runs (--cv K: cross-fitted on K folds of them),
+per fold and over the pooled test windows of every fold.
 Both options together print both tables."""
 
 DATASET_PROTOCOLS = ("run", "block")  # classifiers.borealtc.PROTOCOLS (no heavy import here)
@@ -114,9 +115,10 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     u.add_argument("--open-set", action="store_true",
                    help="leave one class out: AUROC and FPR at 95 %% TPR of novelty_score per "
                         "method and held-out class (needs 3 or more classes)")
-    u.add_argument("--calibration", choices=CALIBRATIONS, default=None,
-                   help="ECE (15 bins), Brier and NLL before and after this calibration "
-                        "(default: none)")
+    u.add_argument("--calibration", nargs="+", choices=CALIBRATIONS, default=None,
+                   metavar="KIND",
+                   help=f"ECE (15 bins), Brier and NLL before and after these calibrations "
+                        f"(one fit per fold serves them all; {', '.join(CALIBRATIONS)})")
     u.add_argument("--cv", type=fold_count, default=None, metavar="K",
                    help="with --calibration: cross-fit the map on K folds of the training runs "
                         "instead of a held-out share (default: held-out share)")
