@@ -142,12 +142,13 @@ def _fit_floor(p: np.ndarray, yi: np.ndarray) -> Calibrator:
     """Temperature in [0.05, 20] and floor share in [0, 0.5] minimising NLL (Nelder-Mead on
     log T and logit e, from T = 1, e = 2 %)."""
     from scipy.optimize import minimize
+    from scipy.special import expit
 
     logp, k, rows = np.log(np.clip(p, _EPS, None)), p.shape[1], np.arange(len(yi))
 
     def unpack(th: np.ndarray) -> tuple[float, float]:
         t = math.exp(min(max(th[0], math.log(0.05)), math.log(20.0)))
-        return t, 0.5 / (1.0 + math.exp(-th[1]))
+        return t, 0.5 * float(expit(th[1]))
 
     def nll(th: np.ndarray) -> float:
         t, e = unpack(th)
