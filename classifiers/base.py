@@ -436,17 +436,24 @@ def check_shapes(model: object, expected: dict[str, tuple[int, ...]]) -> None:
                              f"arrays imply {shape}")
 
 
+def _split_keys(y: np.ndarray, groups: np.ndarray | None, multilabel: bool, seed):
+    """The seeded generator, the checked groups and the per-window class key (one key for
+    a multi-label method) that the held-out and cross-fitting splits deal by."""
+    rng = np.random.default_rng(seed if isinstance(seed, int | np.integer) else 0)
+    if groups is not None:
+        groups = np.asarray(groups)
+        if len(groups) != len(y):
+            raise ValueError(f"groups has {len(groups)} entries for {len(y)} windows")
+    keys = np.zeros(len(y), np.int64) if multilabel else np.unique(y, return_inverse=True)[1]
+    return rng, groups, keys
+
+
 def _holdout_split(y: np.ndarray, groups: np.ndarray | None, share: float, multilabel: bool,
                    seed) -> tuple[np.ndarray, np.ndarray]:
     """Train and held-out window indices: ``share`` of each class's groups held out (at least
     one, never all), or of its windows when it has one group or none are given."""
-    rng = np.random.default_rng(seed if isinstance(seed, int | np.integer) else 0)
+    rng, groups, keys = _split_keys(y, groups, multilabel, seed)
     n = len(y)
-    if groups is not None:
-        groups = np.asarray(groups)
-        if len(groups) != n:
-            raise ValueError(f"groups has {len(groups)} entries for {n} windows")
-    keys = np.zeros(n, np.int64) if multilabel else np.unique(y, return_inverse=True)[1]
     held = np.zeros(n, bool)
     for k in np.unique(keys):
         idx = np.flatnonzero(keys == k)
@@ -469,13 +476,8 @@ def _cv_folds(y: np.ndarray, groups: np.ndarray | None, k: int, multilabel: bool
     dealt round the folds (so no fold holds all of a class with 2+ groups), or, for a class
     with one group or none given, its windows in ``k`` contiguous stretches (neighbouring
     windows overlap: a random deal would put near copies on both sides)."""
-    rng = np.random.default_rng(seed if isinstance(seed, int | np.integer) else 0)
+    rng, groups, keys = _split_keys(y, groups, multilabel, seed)
     n = len(y)
-    if groups is not None:
-        groups = np.asarray(groups)
-        if len(groups) != n:
-            raise ValueError(f"groups has {len(groups)} entries for {n} windows")
-    keys = np.zeros(n, np.int64) if multilabel else np.unique(y, return_inverse=True)[1]
     fold = np.full(n, -1, np.int64)
     for c in np.unique(keys):
         idx = np.flatnonzero(keys == c)

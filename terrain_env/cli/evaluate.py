@@ -229,14 +229,7 @@ def _run_borealtc(args: argparse.Namespace) -> Outcome:
         for protocol in args.protocol:
             print(f"\n{protocol} protocol, IMU against IMU + motor:\n"
                   f"{format_comparison(rows, protocol)}")
-    seeds = {"seed": args.seed, "fold seed": FOLD_SEED}
-    if args.out is None:
-        return Outcome(seeds)
-    from terrain_env.utils.files import write_json
-
-    out = Path(args.out)
-    write_json(out, rows)
-    return Outcome(seeds, [out], out)
+    return _written(args, rows)
 
 
 def _run_uncertainty(args: argparse.Namespace) -> Outcome:
@@ -307,6 +300,11 @@ def _run_uncertainty(args: argparse.Namespace) -> Outcome:
         report.update(calibration=rows)
         print(f"{chr(10) if args.open_set else ''}calibration on held-out test runs, "
               f"before -> after:\n{uncertainty.format_calibration(rows)}")
+    return _written(args, report)
+
+
+def _written(args: argparse.Namespace, report) -> Outcome:
+    """Write ``report`` to ``--out`` as JSON (if given); the outcome names the seeds."""
     seeds = {"seed": args.seed, "fold seed": FOLD_SEED}
     if args.out is None:
         return Outcome(seeds)
