@@ -1,0 +1,563 @@
+"""The Bayes-filtered terrain belief in the loop against the same classifier offline.
+
+    python examples/bayes_in_loop.py [--out runs/bayes_in_loop] [--seeds 10]
+
+Three cases: the rover with ``sarcevic2023`` (0.5 s windows, layout ``sarcevic2023``), the
+rover with ``bai2019`` (1 s windows at 100 Hz, layout ``bai2019``) and the quadruped with
+``sarcevic2023`` (1.0 s windows, layout ``fusion2025``). Per case:
+
+1. Train on a training recording (collection seed 0), calibration ``temperature-floor`` on
+   held-out training runs (falling back to ``temperature``, the floor-0 limit, where the floor
+   fit overflows).
+2. Offline window accuracy on a held-out recording (collection seed 20000, same speeds and
+   layout): windows every 0.05 s on one terrain (the usual figure), every window labelled
+   at its centre, per speed and per terrain; for the rover also on a held-out recording at
+   the speeds its scheduler commands on the course (collection seed 21000).
+3. Replay of that recording's streams through ``OnlineClassifier`` (the loop's online
+   classifier, one window every 0.05 s): accuracy of the belief's argmax against the true
+   terrain at every sample, and the decision delay at borders (seconds from a border until the
+   argmax first names the new terrain; borders not followed before the next one are counted),
+   for no filter, an EMA (0.7) and the Bayes filter at several persistences (``patch_m`` at
+   the run's speed).
+4. The persistence for the loop is the ``patch_m`` with the best replay accuracy on the
+   held-out quarter of the training runs (a model fitted on the other three quarters), never
+   on the report seeds; the loop passes it with ``speed_mps`` = the mean recorded speed.
+5. In the loop, episodes on seeds 20000+ (``--seeds``): the scripted scheduler driven by the
+   belief (``RoverSpeedScheduler`` / ``GaitScheduler``) and the blind scheduler with the same
+   belief computed but unused, each with ``filter="bayes"`` and with no filter (and the
+   scheduler with the wrapper's default persistence, the stripe length at 1 m/s), and the
+   robot driven as the recordings were (``RecordedConditions``) with the Bayes filter. Step
+   accuracy (``online_accuracy``) with 95 % t intervals over episodes, border delays and
+   per-terrain accuracy from the episode traces.
+
+Data, models and episode rows are cached in ``--out``, so a rerun resumes; ``results.json``
+holds every number and ``tables.md`` the printed tables. Nothing is written elsewhere.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import classifiers
+import terrain_env
+from classifiers import io
+from classifiers.data import Dataset, group_split, load_dataset, make_windows, write_dataset
+from classifiers.filters import BayesFilter, replay, switch_probability
+from classifiers.online import OnlineClassifier, run_offline
+from terrain_env.experiments.collect import collect, record_run
+from terrain_env.experiments.compare import (
+    BeliefMode,
+    ScriptedController,
+    held_out_layout,
+    run_episode,
+)
+from terrain_env.experiments.summary import ci95
+from terrain_env.terrain.layout import PRESETS, TerrainLayout
+from terrain_env.utils.files import write_atomic, write_json
+
+TRAIN_SEED, REPORT_SEED = 0, 20_000
+LOOP_SPEEDS_SEED = 21_000  # the held-out recording at the scheduler's speeds
+PATCHES_M = (1.5, 3.0, 6.0, 12.0, 24.0, 48.0)  # Bayes persistences replayed
+EMA = 0.7  # weight of the previous belief in the EMA row
+TARGET_POINTS = 5.0  # in-loop accuracy within this many points of the offline window accuracy
+SARCEVIC = {"hidden_sizes": (10, 20, 40), "restarts": 2, "max_epochs": 100}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One robot, classifier and course, with the recording and training settings."""
+
+    name: str
+    robot: str
+    method: str
+    layout: str
+    speeds: tuple[float, ...]
+    runs: int
+    seconds: float
+    window_s: float
+    train_hop_s: float
+    rate_hz: float | None = None
+    params: dict = field(default_factory=dict)
+    recorded_speed: float | None = None  # rover: the recorded speed RecordedConditions drives
+
+    @property
+    def speed_mps(self) -> float:
+        """The loop's ``speed_mps``: the mean recorded speed."""
+        return float(np.mean(self.speeds))
+
+    @property
+    def loop_speeds(self) -> tuple[float, ...] | None:
+        """Rover: the speeds the scheduler commands on this course (the speed table's for
+        its materials, and the blind speed); None for the quadruped (its gaits are not a
+        recording's constant trot)."""
+        if self.robot != "rover":
+            return None
+        from policies.scripted.rover import blind_speed, load_speed_table
+
+        table, mats = load_speed_table(), PRESETS[self.layout]["materials"]
+        return tuple(sorted({float(table["speeds"][m]) for m in mats} |
+                            {blind_speed(table, mats)}))
+
+
+CASES = (
+    Case("rover-sarcevic2023", "rover", "sarcevic2023", "sarcevic2023", (0.6, 1.0, 1.4, 1.8),
+         3, 40.0, 0.5, 0.05, None, SARCEVIC, 1.0),
+    Case("rover-bai2019", "rover", "bai2019", "bai2019", (0.4, 0.8, 1.2, 1.6, 2.0), 3, 40.0,
+         1.0, 0.25, 100.0, {"epochs": 100}, 1.2),
+    Case("quadruped-sarcevic2023", "quadruped", "sarcevic2023", "fusion2025", (0.4, 0.7, 1.0),
+         4, 30.0, 1.0, 0.05, None, SARCEVIC),
+)
+
+
+# -- data and models ---------------------------------------------------------------------------
+def record(case: Case, path: Path, seed: int, speeds: Sequence[float] | None = None
+           ) -> Dataset:
+    """The case's recording with collection seed ``seed`` at ``speeds`` (default the case's),
+    cached at ``path``.
+
+    A layout that repeats materials (``fusion2025``) is recorded run by run with
+    ``record_run`` and its class list written once per material: ``collect`` writes the
+    repeated list, which ``write_dataset`` refuses.
+    """
+    speeds = case.speeds if speeds is None else tuple(speeds)
+    if not path.exists():
+        mats = list(PRESETS[case.layout]["materials"])
+        if len(set(mats)) == len(mats):
+            collect(case.robot, case.layout, speeds, case.runs, case.seconds, path,
+                    seed=seed, progress=False)
+        else:
+            lay = TerrainLayout.from_spec({**PRESETS[case.layout], "shuffle": True})
+            jobs = [s for s in speeds for _ in range(case.runs)]
+            recs = []
+            for k, speed in enumerate(jobs):
+                rec = record_run(case.robot, lay, float(speed), case.seconds, seed + k)
+                rec["attrs"].update(run_id=k, layout=case.layout)
+                recs.append(rec)
+            meta = {"sample_rate_hz": recs[0].pop("_rate"), "channels":
+                    list(recs[0].pop("_channels")), "classes": list(dict.fromkeys(mats)),
+                    "robot": case.robot, "layout": lay.to_spec(), "seed": seed,
+                    "software_version": terrain_env.__version__,
+                    "label_names": ["roughness", "slippage", "softness", "slope"]}
+            for r in recs[1:]:
+                del r["_rate"], r["_channels"]
+            write_dataset(path, recs, meta)
+    return load_dataset(path)
+
+
+def windows(case: Case, ds: Dataset, hop_s: float, runs: Sequence[int] | None = None,
+            pure: bool = True):
+    """Windows of ``ds`` (only the runs with ids in ``runs`` when given) at the case's window
+    and rate."""
+    if runs is not None:
+        keep = [r for r in ds.runs if int(r["attrs"]["run_id"]) in set(runs)]
+        ds = Dataset(keep, ds.channels, ds.sample_rate_hz, ds.classes, ds.meta)
+    return make_windows(ds, case.window_s, hop_s, rate_hz=case.rate_hz, pure=pure)
+
+
+def train(case: Case, ds: Dataset, path: Path, runs: Sequence[int] | None = None) -> dict:
+    """Fit the case's classifier on ``ds`` (the runs ``runs``, default all) and save it to
+    ``path``; returns how it was calibrated (cached: an existing model is kept)."""
+    info_path = path.with_suffix(".json")
+    if path.exists() and info_path.exists():
+        return json.loads(info_path.read_text())
+    w = windows(case, ds, case.train_hop_s, runs)
+    rate = case.rate_hz or ds.sample_rate_hz
+    t0 = time.perf_counter()
+    calibration = "temperature-floor"
+    clf = classifiers.make(case.method, sample_rate_hz=rate, channels=ds.channels,
+                           random_state=TRAIN_SEED, **case.params)
+    try:
+        clf.fit(w.X, w.y, calibration=calibration, groups=w.groups)
+    except OverflowError:  # the floor's logit ran off to -inf: the floor-0 limit is temperature
+        calibration = "temperature"
+        clf = classifiers.make(case.method, sample_rate_hz=rate, channels=ds.channels,
+                               random_state=TRAIN_SEED, **case.params)
+        clf.fit(w.X, w.y, calibration=calibration, groups=w.groups)
+    io.save(clf, path)
+    floor = getattr(clf, "calibration_floor_", None)
+    info = {"calibration": calibration, "fit_s": time.perf_counter() - t0,
+            "windows": len(w.y), "runs": sorted(int(g) for g in set(w.groups.tolist())),
+            "temperature": float(np.ravel(clf.calibration_temperature_)[0]),
+            "floor": None if floor is None else float(np.ravel(floor)[0])}
+    write_json(info_path, info)
+    return info
+
+
+def offline_accuracy(case: Case, clf: Any, ds: Dataset) -> dict:
+    """Window accuracy of ``predict`` on every run of ``ds``, windows every 0.05 s."""
+    out: dict[str, Any] = {}
+    for key, pure in (("pure", True), ("all", False)):
+        w = windows(case, ds, 0.05, pure=pure)
+        hit = clf.predict(w.X) == w.y
+        out[key] = float(hit.mean())
+        out[f"{key}_windows"] = len(hit)
+        if pure:
+            out["per_speed"] = {f"{s:g}": float(hit[w.speeds == s].mean())
+                                for s in sorted(set(w.speeds.tolist()))}
+            out["per_terrain"] = {c: float(hit[w.y == c].mean()) for c in sorted(set(w.y))}
+            out["per_terrain_speed"] = {
+                f"{c} at {s:g}": float(hit[(w.y == c) & (w.speeds == s)].mean())
+                for c in sorted(set(w.y)) for s in sorted(set(w.speeds.tolist()))
+                if ((w.y == c) & (w.speeds == s)).any()}
+    return out
+
+
+# -- replay ------------------------------------------------------------------------------------
+def filtered(raw: np.ndarray, kind: str, value: float = 0.0) -> np.ndarray:
+    """Beliefs after each window from calibrated window probabilities ``raw [n, K]``:
+    ``"none"`` (each window alone), ``"ema"`` (``value`` = weight of the previous belief) or
+    ``"bayes"`` (``value`` = switch probability per window), as ``OnlineClassifier`` filters."""
+    if kind == "none" or len(raw) == 0:
+        return raw.copy()
+    if kind == "ema":
+        out = np.empty_like(raw)
+        out[0] = raw[0]
+        for i in range(1, len(raw)):
+            out[i] = value * out[i - 1] + (1 - value) * raw[i]
+        return out
+    if kind == "bayes":
+        return replay(BayesFilter(raw.shape[1], value), raw)
+    raise ValueError(f"unknown filter {kind!r}")
+
+
+def follow(truth: np.ndarray, pred: np.ndarray, dt: float,
+           settle_s: float = 0.0) -> dict:
+    """Accuracy and border delays of predictions ``pred`` against ``truth`` on a time grid of
+    step ``dt`` (class indices; ``pred`` < 0 before the first belief, ``truth`` < 0 where
+    unknown). A border is where ``truth`` changes with a belief already there; its delay is
+    the time until ``pred`` first names the new class, or it is ``missed`` when that does
+    not happen before the next border. ``acc_settled``: accuracy at least ``settle_s`` after
+    the latest border."""
+    truth, pred = np.asarray(truth), np.asarray(pred)
+    has = (pred >= 0) & (truth >= 0)
+    idx = np.flatnonzero((truth[1:] != truth[:-1]) & (truth[1:] >= 0)) + 1
+    borders = [int(b) for b in idx if pred[b - 1] >= 0]
+    delays, missed = [], 0
+    end_of = dict(zip(idx.tolist(), [*idx[1:].tolist(), len(truth)][:len(idx)], strict=True))
+    for b in borders:
+        hits = np.flatnonzero(pred[b:end_of[b]] == truth[b])
+        if len(hits):
+            delays.append(float(hits[0] * dt))
+        else:
+            missed += 1
+    latest = np.full(len(truth), -1)
+    latest[idx] = idx
+    latest = np.maximum.accumulate(latest)  # index of the latest border (-1: none yet)
+    since = np.where(latest >= 0, (np.arange(len(truth)) - latest) * dt, np.inf)
+    settled = has & (since >= settle_s)
+    hit = pred == truth
+    return {"n": int(has.sum()), "hits": int(hit[has].sum()),
+            "n_settled": int(settled.sum()), "hits_settled": int(hit[settled].sum()),
+            "delays": delays, "missed": missed}
+
+
+def pooled(parts: Sequence[dict]) -> dict:
+    """Accuracies and delay statistics over several :func:`follow` results."""
+    n, hits = sum(p["n"] for p in parts), sum(p["hits"] for p in parts)
+    ns, hs = sum(p["n_settled"] for p in parts), sum(p["hits_settled"] for p in parts)
+    d = np.array([x for p in parts for x in p["delays"]])
+    return {"acc": hits / n if n else float("nan"),
+            "acc_settled": hs / ns if ns else float("nan"),
+            "borders": len(d) + sum(p["missed"] for p in parts), "missed": sum(
+                p["missed"] for p in parts),
+            "delay_median_s": float(np.median(d)) if len(d) else float("nan"),
+            "delay_mean_s": float(d.mean()) if len(d) else float("nan"),
+            "delay_p90_s": float(np.percentile(d, 90)) if len(d) else float("nan")}
+
+
+def filter_grid(hop_s: float, speed: float) -> list[tuple[str, str, float]]:
+    """(row label, filter kind, value) of the replayed filters at a run's ``speed``."""
+    rows = [("none", "none", 0.0), (f"ema {EMA:g}", "ema", EMA)]
+    rows += [(f"bayes {p:g} m", "bayes", switch_probability(hop_s, p, speed))
+             for p in PATCHES_M]
+    return rows
+
+
+def replay_runs(case: Case, clf: Any, ds: Dataset, runs: Sequence[int] | None = None) -> dict:
+    """Replay every run of ``ds`` (or those in ``runs``) through the online classifier: per
+    filter row, accuracy per sample and border delays (see :func:`follow`)."""
+    online = OnlineClassifier(clf, ds.sample_rate_hz, ds.channels)
+    index = {c: i for i, c in enumerate(online.classes)}
+    to_clf = np.array([index.get(c, -1) for c in ds.classes])
+    parts: dict[str, list[dict]] = {}
+    for run in ds.runs:
+        if runs is not None and int(run["attrs"]["run_id"]) not in set(runs):
+            continue
+        stream = np.asarray(run["sensors"])
+        online.reset()
+        online.update(stream)
+        at = np.array([e[0] for e in online.raw_events])
+        raw = np.stack([e[1] for e in online.raw_events])
+        truth = to_clf[np.asarray(run["terrain"])]
+        held = np.searchsorted(at, np.arange(len(stream)), side="right") - 1
+        for label, kind, value in filter_grid(online.hop_s, float(run["attrs"]["speed"])):
+            top = filtered(raw, kind, value).argmax(axis=1)
+            pred = np.where(held >= 0, top[np.maximum(held, 0)], -1)
+            parts.setdefault(label, []).append(
+                follow(truth, pred, 1.0 / ds.sample_rate_hz, case.window_s))
+    return {label: pooled(p) for label, p in parts.items()}
+
+
+def replay_check(clf: Any, ds: Dataset, patch_m: float) -> float:
+    """Largest difference between :func:`filtered` and ``run_offline`` with the Bayes filter
+    on the first run (0 when the replay is what the loop computes)."""
+    run = ds.runs[0]
+    hop = float(getattr(clf, "default_hop_s", 0.05))
+    s = switch_probability(hop, patch_m, float(run["attrs"]["speed"]))
+    online = OnlineClassifier(clf, ds.sample_rate_hz, ds.channels)
+    online.update(np.asarray(run["sensors"]))
+    raw = np.stack([e[1] for e in online.raw_events])
+    bayes = OnlineClassifier(clf, ds.sample_rate_hz, ds.channels, bayes_switch=s)
+    events = np.stack([b for _, b in run_offline(bayes, np.asarray(run["sensors"]), 800)])
+    return float(np.abs(events - filtered(raw, "bayes", s)).max())
+
+
+# -- the loop ----------------------------------------------------------------------------------
+class RecordedConditions:
+    """Drives as the recordings did, the belief unused: the rover at the constant recorded
+    speed ``speed``, the quadruped in the recordings' trot (speed factor 1, 7 cm steps, 3 Hz)
+    at the task's command."""
+
+    def __init__(self, robot: str, speed: float | None, env: Any) -> None:
+        self.robot, self.speed = robot, speed
+        self.max_speed = float(env.unwrapped.robot.max_speed) if robot == "rover" else 0.0
+
+    def act(self, obs: np.ndarray, info: dict) -> np.ndarray:
+        if self.robot == "rover":
+            return np.array([self.speed / self.max_speed, 0.0], np.float32)
+        from policies.scripted.quadruped import GaitSetting
+
+        return GaitSetting().action(info["command"])
+
+
+def loop_modes(case: Case, model: str, patch_m: float
+               ) -> list[tuple[str, str, BeliefMode, bool | None]]:
+    """(cache key, row label, belief mode, blind) of the in-loop rows: the belief-driven
+    scheduler (blind False), the blind scheduler (True) or :class:`RecordedConditions` (None);
+    the chosen persistence at the case's ``speed_mps``, for the scheduler also the wrapper's
+    default (the layout's stripe length at 1 m/s)."""
+    bayes = {"filter": "bayes", "patch_m": patch_m, "speed_mps": case.speed_mps}
+    chosen = f"bayes {patch_m:g} m at {case.speed_mps:g} m/s"
+    stripe = float(PRESETS[case.layout]["length_m"])
+    recorded = f"constant {case.recorded_speed:g} m/s" if case.robot == "rover" else \
+        "recorded trot"
+    tag = f"{patch_m:g}m"  # in the cache keys: rows of another persistence are not reused
+    return [(f"sched_bayes{tag}", f"scheduler, {chosen}", BeliefMode("bayes", model, bayes),
+             False),
+            ("sched_bayes_default", f"scheduler, bayes {stripe:g} m at 1 m/s (default)",
+             BeliefMode("bayes", model, {"filter": "bayes"}), False),
+            ("sched_raw", "scheduler, no filter", BeliefMode("raw", model, {}), False),
+            (f"blind_bayes{tag}", f"blind, {chosen}", BeliefMode("bayes", model, bayes), True),
+            ("blind_raw", "blind, no filter", BeliefMode("raw", model, {}), True),
+            (f"recorded_bayes{tag}", f"{recorded}, {chosen}", BeliefMode("bayes", model, bayes),
+             None)]
+
+
+def episode(case: Case, mode: BeliefMode, blind: bool | None, seed: int,
+            classes: Sequence[str], window_s: float) -> dict:
+    """One in-loop episode (``blind`` as in :func:`loop_modes`): ``compare``'s row plus border
+    delays and per-terrain accuracy from its trace."""
+    controller: Any = "scripted" if blind is False else functools.partial(
+        ScriptedController, case.robot, blind=True) if blind else functools.partial(
+        RecordedConditions, case.robot, case.recorded_speed)
+    row = run_episode(case.robot, case.layout, held_out_layout(case.layout), mode, controller,
+                      seed, {}, record=True)
+    tr = row.pop("_trace")
+    index = {c: i for i, c in enumerate(classes)}
+    truth = np.array([index.get(c, -1) for c in tr["true"]])
+    pred = np.array([-1 if b is None else index.get(b, -1) for b in tr["believed"]])
+    dt = tr["t"][1] - tr["t"][0] if len(tr["t"]) > 1 else 0.02
+    row["follow"] = follow(truth, pred, dt, window_s)
+    speed = np.asarray(tr["speed"], float)
+    row["per_terrain"] = {c: {"steps": int((truth == i).sum()),
+                              "acc": float((pred[truth == i] == i).mean()) if (truth == i).any()
+                              else float("nan"),
+                              "speed": float(speed[truth == i].mean()) if (truth == i).any()
+                              else float("nan")}
+                          for c, i in index.items()}
+    return row
+
+
+def run_loop(case: Case, model: str, patch_m: float, seeds: int, folder: Path,
+             classes: Sequence[str]) -> dict:
+    """Every in-loop row over seeds 20000+ (episode rows cached in ``folder``)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    out = {}
+    for key, label, mode, blind in loop_modes(case, model, patch_m):
+        rows = []
+        for s in range(seeds):
+            path = folder / f"{key}_{REPORT_SEED + s}.json"
+            if not path.exists():
+                write_json(path, episode(case, mode, blind, REPORT_SEED + s, classes,
+                                         case.window_s))
+            rows.append(json.loads(path.read_text()))
+        acc = np.array([r["online_accuracy"] for r in rows])
+        steps: dict[str, dict] = {}
+        for r in rows:
+            for c, v in r["per_terrain"].items():
+                d = steps.setdefault(c, {"steps": 0, "hits": 0.0, "speed": 0.0})
+                if v["steps"]:
+                    d["steps"] += v["steps"]
+                    d["hits"] += v["acc"] * v["steps"]
+                    d["speed"] += v["speed"] * v["steps"]
+        out[label] = {"seeds": [r["seed"] for r in rows], "acc": acc.tolist(),
+                      "acc_mean": float(acc.mean()), "acc_ci95": ci95(acc),
+                      "return_mean": float(np.mean([r["return"] for r in rows])),
+                      "return_ci95": ci95(np.array([r["return"] for r in rows])),
+                      **{f"loop_{k}": v for k, v in pooled([r["follow"] for r in rows]).items()},
+                      "per_terrain": {c: {"acc": d["hits"] / d["steps"], "speed": d["speed"] /
+                                          d["steps"], "steps": d["steps"]}
+                                      for c, d in steps.items() if d["steps"]}}
+    return out
+
+
+# -- tables ------------------------------------------------------------------------------------
+def pct(x: float) -> str:
+    return "nan" if x != x else f"{100 * x:.1f}"
+
+
+def tables(results: dict) -> str:
+    """The Markdown tables of ``results``."""
+    lines = ["## Offline window accuracy (held-out recordings, windows every 0.05 s)", "",
+             "| case | calibration | recording | one-terrain windows % | every window % "
+             "(centre label) | per commanded speed % |", "| --- | --- | --- | --- | --- | --- |"]
+    for name, r in results["cases"].items():
+        recs = [("recorded speeds, seed 20000", r["offline"])]
+        if "loop_speeds" in r["offline"]:
+            recs.append(("scheduler's speeds, seed 21000", r["offline"]["loop_speeds"]))
+        for what, o in recs:
+            speeds = ", ".join(f"{s}: {pct(a)}" for s, a in o["per_speed"].items())
+            lines.append(f"| {name} | {r['model']['calibration']} | {what} | {pct(o['pure'])} "
+                         f"| {pct(o['all'])} | {speeds} |")
+    for name, r in results["cases"].items():
+        lines += ["", f"## Replay, {name} (held-out recording, every sample)", "",
+                  "| filter | switch per 0.05 s hop at 1 m/s | acc % | acc % settled | borders | "
+                  "not followed | delay median s | delay mean s | delay p90 s |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for label, v in r["replay"].items():
+            p = label.split()[1] if label.startswith("bayes") else None
+            sw = f"{switch_probability(0.05, float(p), 1.0):.4f}" if p else ""
+            mark = "**" if label == f"bayes {r['patch_m']:g} m" else ""
+            lines.append(f"| {mark}{label}{mark} | {sw} | {pct(v['acc'])} | "
+                         f"{pct(v['acc_settled'])} | {v['borders']} | {v['missed']} | "
+                         f"{v['delay_median_s']:.2f} | {v['delay_mean_s']:.2f} | "
+                         f"{v['delay_p90_s']:.2f} |")
+    lines += ["", "## Persistence chosen on the training recording", "",
+              "| case | patch_m | replay acc % on held-out training runs (per patch_m) |",
+              "| --- | --- | --- |"]
+    for name, r in results["cases"].items():
+        sel = ", ".join(f"{k.split()[1]}: {pct(v['acc'])}" for k, v in r["selection"].items()
+                        if k.startswith("bayes"))
+        lines.append(f"| {name} | {r['patch_m']:g} | none: "
+                     f"{pct(r['selection']['none']['acc'])}; {sel} |")
+    lines += ["", "## In the loop (seeds 20000+, mean over episodes with 95 % t interval)", "",
+              "| case | controller, filter | episodes | step acc % | offline % | gap points | "
+              "within 5 | acc % settled | delay median s | not followed / borders | return |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for name, r in results["cases"].items():
+        off = r["offline"]["pure"]
+        for label, v in r["loop"].items():
+            gap = 100 * (v["acc_mean"] - off)
+            ok = "yes" if gap >= -TARGET_POINTS else "no"
+            lines.append(f"| {name} | {label} | {len(v['acc'])} | {pct(v['acc_mean'])} ± "
+                         f"{100 * v['acc_ci95']:.1f} | {pct(off)} | {gap:+.1f} | {ok} | "
+                         f"{pct(v['loop_acc_settled'])} | {v['loop_delay_median_s']:.2f} | "
+                         f"{v['loop_missed']} / {v['loop_borders']} | {v['return_mean']:.2f} ± "
+                         f"{v['return_ci95']:.2f} |")
+    lines += ["", "## In the loop per terrain (step acc % / mean speed m/s, pooled steps)", ""]
+    for name, r in results["cases"].items():
+        terr = sorted({c for v in r["loop"].values() for c in v["per_terrain"]})
+        lines += [f"**{name}**", "", "| controller, filter | " + " | ".join(terr) + " |",
+                  "| --- |" + " --- |" * len(terr)]
+        for label, v in r["loop"].items():
+            cells = [f"{pct(v['per_terrain'][c]['acc'])} / {v['per_terrain'][c]['speed']:.2f}"
+                     if c in v["per_terrain"] else "" for c in terr]
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        offline = [("offline windows, recorded speeds", r["offline"])]
+        if "loop_speeds" in r["offline"]:
+            offline.append(("offline windows, scheduler's speeds", r["offline"]["loop_speeds"]))
+        for what, o in offline:
+            cells = [pct(o["per_terrain"][c]) if c in o["per_terrain"] else "" for c in terr]
+            lines.append(f"| {what} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+# -- driver ------------------------------------------------------------------------------------
+def run_case(case: Case, out: Path, seeds: int) -> dict:
+    """Every measurement of one case (cached under ``out / case.name``)."""
+    d = out / case.name
+    d.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    train_ds = record(case, d / "train.h5", TRAIN_SEED)
+    test_ds = record(case, d / "test.h5", REPORT_SEED)
+    # persistence: a model on 3/4 of the training runs, replayed on the other quarter
+    w = windows(case, train_ds, case.train_hop_s)
+    tr, te = group_split(w.groups, 0.25, TRAIN_SEED)
+    fit_runs = sorted(int(g) for g in set(w.groups[tr].tolist()))
+    sel_runs = sorted(int(g) for g in set(w.groups[te].tolist()))
+    train(case, train_ds, d / "select.safetensors", fit_runs)
+    selection = replay_runs(case, io.load(d / "select.safetensors"), train_ds, sel_runs)
+    bayes = {k: v for k, v in selection.items() if k.startswith("bayes")}
+    best = max(bayes, key=lambda k: bayes[k]["acc"])
+    patch_m = float(best.split()[1])
+    model_info = train(case, train_ds, d / "model.safetensors")
+    clf = io.load(d / "model.safetensors")
+    offline = offline_accuracy(case, clf, test_ds)
+    if case.loop_speeds is not None:
+        loop_ds = record(case, d / "test_loop_speeds.h5", LOOP_SPEEDS_SEED, case.loop_speeds)
+        offline["loop_speeds"] = offline_accuracy(case, clf, loop_ds)
+    rep = replay_runs(case, clf, test_ds)
+    check = replay_check(clf, test_ds, patch_m)
+    model = str(d / "model.safetensors")
+    from terrain_env.registration import make_quadruped, make_rover
+    from terrain_env.wrappers.belief import find_belief
+
+    make = make_rover if case.robot == "rover" else make_quadruped
+    env = make(layout=held_out_layout(case.layout), belief=model)
+    classes = list(find_belief(env).belief_classes)
+    env.close()
+    loop = run_loop(case, model, patch_m, seeds, d / "loop", classes)
+    return {"case": asdict(case), "speed_mps": case.speed_mps, "model": model_info,
+            "selection_runs": sel_runs, "selection": selection, "patch_m": patch_m,
+            "offline": offline, "replay": rep, "replay_check_max_diff": check, "loop": loop,
+            "wall_s": time.perf_counter() - t0}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default="runs/bayes_in_loop", help="output and cache folder")
+    ap.add_argument("--seeds", type=int, default=10, help="in-loop episodes (seeds 20000+)")
+    ap.add_argument("--cases", default=",".join(c.name for c in CASES),
+                    help="comma-separated case names")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    wanted = [c for c in args.cases.split(",") if c]
+    unknown = [c for c in wanted if c not in {k.name for k in CASES}]
+    if unknown:
+        raise SystemExit(f"unknown cases {unknown}; allowed: {[c.name for c in CASES]}")
+    t0 = time.perf_counter()
+    results: dict[str, Any] = {"seeds": args.seeds, "cases": {}}
+    for case in CASES:
+        if case.name in wanted:
+            results["cases"][case.name] = run_case(case, out, args.seeds)
+            print(f"{case.name}: {results['cases'][case.name]['wall_s']:.0f} s", flush=True)
+    results["wall_s"] = time.perf_counter() - t0
+    write_json(out / "results.json", results)
+    text = tables(results)
+    write_atomic(out / "tables.md", text + "\n")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
