@@ -30,6 +30,24 @@ def test_rover_collect_writes_labelled_runs(tmp_path):
     assert np.array_equal(ds.runs[1]["sensors"], again.runs[1]["sensors"])  # deterministic
 
 
+def test_a_course_that_repeats_materials_has_each_class_once(tmp_path):
+    import gymnasium as gym
+
+    from terrain_env.wrappers.belief import find_belief
+
+    course = {"kind": "stripes", "materials": ["concrete", "gravel"] * 2, "length_m": 2.0}
+    ds = load_dataset(collect("rover", course, [1.5], 1, 6.0, tmp_path / "d.h5", seed=3,
+                              progress=False))
+    assert ds.classes == ("concrete", "gravel")
+    assert set(np.unique(ds.runs[0]["terrain"])) == {0, 1}  # both stripes of each, one class
+    env = gym.make("terrain_env/Quadruped-v0", layout="fusion2025", belief="oracle")
+    obs, info = env.reset(seed=0)
+    belief = find_belief(env)
+    assert belief.belief_classes == tuple(dict.fromkeys(belief.belief_classes))
+    assert len(belief.belief_classes) == 8 and info["belief"].sum() == 1.0
+    env.close()
+
+
 def test_collect_bad_input(tmp_path):
     with pytest.raises(ValueError, match="unknown robot 'boat'"):
         collect("boat", "bai2019", [1.0], 1, 1.0, tmp_path / "x.h5")

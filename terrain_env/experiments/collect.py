@@ -113,7 +113,7 @@ def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, 
     """
     env = _make_env(robot, layout, variant)
     env.reset(seed=seed)
-    classes = layout.materials
+    classes = layout.classes
     sensors, terrain, labels, command = [], [], [], []
     n_settle = int(round(SETTLE_S / env.dt))
     for i in range(int(round(seconds / env.dt))):
@@ -183,7 +183,7 @@ def collect(robot: str, layout: str | dict, speeds: Sequence[float], runs: int, 
         rec["attrs"].update(run_id=k, layout=layout if isinstance(layout, str) else "custom")
         recs.append(rec)
     meta = {"sample_rate_hz": recs[0]["_rate"], "channels": list(recs[0]["_channels"]),
-            "classes": list(lay.materials), "robot": robot, "layout": lay.to_spec(),
+            "classes": list(lay.classes), "robot": robot, "layout": lay.to_spec(),
             "variant": variant,
             "software_version": terrain_env.__version__, "seed": seed,
             "label_names": ["roughness", "slippage", "softness", "slope"]}

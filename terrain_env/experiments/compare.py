@@ -148,7 +148,7 @@ class ScriptedController:
             from policies.scripted.rover import RoverSpeedScheduler
 
             self.sched = RoverSpeedScheduler(blind=True, mode=rover_mode,
-                                             materials=env.unwrapped.layout.materials) \
+                                             materials=env.unwrapped.layout.classes) \
                 if blind else \
                 RoverSpeedScheduler.from_env(self.wrapper, mode=rover_mode)
         else:

@@ -250,6 +250,12 @@ class TerrainLayout:
         return {"kind": self.kind, "materials": list(self.materials), **self.params}
 
     @property
+    def classes(self) -> tuple[str, ...]:
+        """The distinct materials in order of first appearance: the class list of a dataset
+        or a belief (``materials`` may repeat one, as stripes do)."""
+        return tuple(dict.fromkeys(self.materials))
+
+    @property
     def length_m(self) -> float:
         """Course length along x (stripes) or arena length (grids)."""
         p = self.params

@@ -143,7 +143,7 @@ window).
         base = env.unwrapped
         self.rate_hz = float(base.sensor_rate_hz)
         self.env_channels = tuple(base.sensor_channels)
-        self.layout_classes = tuple(base.layout.materials)
+        self.layout_classes = base.layout.classes
         _check_args(classes, window_s, hop_s, smoothing, torch_threads)
         self.smoothing = float(smoothing)
         self.filter = _check_filter(filter, smoothing, patch_m, speed_mps, novelty)
