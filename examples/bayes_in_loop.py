@@ -1,6 +1,6 @@
 """The Bayes-filtered terrain belief in the loop against the same classifier offline.
 
-    python examples/bayes_in_loop.py [--out runs/bayes_in_loop] [--seeds 10]
+    python examples/bayes_in_loop.py [--out runs/bayes_in_loop] [--seeds 10] [--no-variants]
 
 Three cases: the rover with ``sarcevic2023`` (0.5 s windows, layout ``sarcevic2023``), the
 rover with ``bai2019`` (1 s windows at 100 Hz, layout ``bai2019``) and the quadruped with
@@ -30,6 +30,15 @@ rover with ``bai2019`` (1 s windows at 100 Hz, layout ``bai2019``) and the quadr
    accuracy (``online_accuracy``) with 95 % t intervals over episodes, border delays and
    per-terrain accuracy from the episode traces.
 
+6. Trained at the scheduler's speeds (rover cases; off with ``--no-variants``): the same
+   classifier trained the same way on a training recording at the speeds the scheduler
+   commands on the course in place of the recorded speeds (collection seed 1000), the
+   persistence chosen the same way on its runs, offline window accuracy on the held-out
+   recording at those speeds of step 2 (seed 21000), and the belief-driven scheduler with
+   ``filter="bayes"`` in the loop on seeds 20000+ (``speed_mps`` = the mean of those speeds).
+   The quadruped has no such variant: ``record_run`` walks it in one fixed trot and takes no
+   gait setting.
+
 Data, models and episode rows are cached in ``--out``, so a rerun resumes; ``results.json``
 holds every number and ``tables.md`` the printed tables. Nothing is written elsewhere.
 """
@@ -41,7 +50,7 @@ import functools
 import json
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +75,7 @@ from terrain_env.utils.files import write_atomic, write_json
 
 TRAIN_SEED, REPORT_SEED = 0, 20_000
 LOOP_SPEEDS_SEED = 21_000  # the held-out recording at the scheduler's speeds
+VARIANT_TRAIN_SEED = 1_000  # the training recording at the scheduler's speeds (runs 1000+)
 PATCHES_M = (1.5, 3.0, 6.0, 12.0, 24.0, 48.0)  # Bayes persistences replayed
 EMA = 0.7  # weight of the previous belief in the EMA row
 TARGET_POINTS = 5.0  # in-loop accuracy within this many points of the offline window accuracy
@@ -93,6 +103,14 @@ class Case:
     def speed_mps(self) -> float:
         """The loop's ``speed_mps``: the mean recorded speed."""
         return float(np.mean(self.speeds))
+
+    def at_loop_speeds(self) -> Case | None:
+        """The case with its recordings at :attr:`loop_speeds` in place of its own speeds
+        (None for the quadruped)."""
+        speeds = self.loop_speeds
+        if speeds is None:
+            return None
+        return replace(self, name=f"{self.name}-loop-speeds", speeds=speeds)
 
     @property
     def loop_speeds(self) -> tuple[float, ...] | None:
@@ -388,11 +406,12 @@ def episode(case: Case, mode: BeliefMode, blind: bool | None, seed: int,
 
 
 def run_loop(case: Case, model: str, patch_m: float, seeds: int, folder: Path,
-             classes: Sequence[str]) -> dict:
-    """Every in-loop row over seeds 20000+ (episode rows cached in ``folder``)."""
+             classes: Sequence[str], first: int | None = None) -> dict:
+    """Every in-loop row (the first ``first`` of :func:`loop_modes` when given) over seeds
+    20000+ (episode rows cached in ``folder``)."""
     folder.mkdir(parents=True, exist_ok=True)
     out = {}
-    for key, label, mode, blind in loop_modes(case, model, patch_m):
+    for key, label, mode, blind in loop_modes(case, model, patch_m)[:first]:
         rows = []
         for s in range(seeds):
             path = folder / f"{key}_{REPORT_SEED + s}.json"
@@ -489,18 +508,77 @@ def tables(results: dict) -> str:
             cells = [pct(o["per_terrain"][c]) if c in o["per_terrain"] else "" for c in terr]
             lines.append(f"| {what} | " + " | ".join(cells) + " |")
         lines.append("")
+    if results.get("variants"):
+        lines += variant_tables(results)
     return "\n".join(lines)
 
 
+def variant_tables(results: dict) -> list[str]:
+    """The tables of the cases trained at the scheduler's speeds, next to the same case
+    trained at its recorded speeds (both scored on the seed-21000 recording)."""
+    lines = ["## Trained at the scheduler's speeds (held-out recording at those speeds, "
+             "seed 21000; belief-driven scheduler with the Bayes filter in the loop, seeds "
+             "20000+)", "",
+             "| case | training speeds | calibration (T, floor) | patch_m | offline % "
+             "(one-terrain windows) | every window % | per speed % | episodes | step acc % | "
+             "gap points | within 5 | delay median s | not followed / borders | return |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | "
+             "--- |"]
+    for name, v in results["variants"].items():
+        base = results["cases"][name]
+        rows = [("recorded", base, base["offline"]["loop_speeds"]),
+                ("scheduler's", v, v["offline"])]
+        for what, r, o in rows:
+            label = next(k for k in r["loop"] if k.startswith("scheduler, bayes")
+                         and "default" not in k)
+            lp = r["loop"][label]
+            gap = 100 * (lp["acc_mean"] - o["pure"])
+            m = r["model"]
+            speeds = ", ".join(f"{s:g}" for s in r["case"]["speeds"])
+            floor = "none" if m["floor"] is None else f"{m['floor']:.2g}"
+            per = ", ".join(f"{s}: {pct(a)}" for s, a in o["per_speed"].items())
+            lines.append(f"| {name} | {what}: {speeds} | {m['calibration']} ({m['temperature']:.2f}"
+                         f", {floor}) | {r['patch_m']:g} | {pct(o['pure'])} | {pct(o['all'])} | "
+                         f"{per} | {len(lp['acc'])} | {pct(lp['acc_mean'])} ± "
+                         f"{100 * lp['acc_ci95']:.1f} | {gap:+.1f} | "
+                         f"{'yes' if gap >= -TARGET_POINTS else 'no'} | "
+                         f"{lp['loop_delay_median_s']:.2f} | {lp['loop_missed']} / "
+                         f"{lp['loop_borders']} | {lp['return_mean']:.2f} ± "
+                         f"{lp['return_ci95']:.2f} |")
+    lines += ["", "## Trained at the scheduler's speeds per terrain (scheduler with the Bayes "
+              "filter: step acc % / mean speed m/s; offline: one-terrain windows %, seed 21000, at "
+              "every speed and at the speed the table commands on that terrain)", ""]
+    from policies.scripted.rover import load_speed_table
+
+    table = load_speed_table()["speeds"]
+    for name, v in results["variants"].items():
+        base = results["cases"][name]
+        terr = sorted(v["offline"]["per_terrain"])
+        lines += [f"**{name}**", "", "| trained at, row | " + " | ".join(terr) + " |",
+                  "| --- |" + " --- |" * len(terr)]
+        for what, r, o in (("recorded", base, base["offline"]["loop_speeds"]),
+                           ("scheduler's", v, v["offline"])):
+            label = next(k for k in r["loop"] if k.startswith("scheduler, bayes")
+                         and "default" not in k)
+            pt = r["loop"][label]["per_terrain"]
+            lines.append(f"| {what}, loop | " + " | ".join(
+                f"{pct(pt[c]['acc'])} / {pt[c]['speed']:.2f}" if c in pt else ""
+                for c in terr) + " |")
+            lines.append(f"| {what}, offline | " + " | ".join(
+                pct(o["per_terrain"].get(c, float("nan"))) for c in terr) + " |")
+            lines.append(f"| {what}, offline at its speed | " + " | ".join(
+                pct(o["per_terrain_speed"].get(f"{c} at {float(table[c]):g}", float("nan")))
+                for c in terr) + " |")
+        lines.append("")
+    return lines
+
+
 # -- driver ------------------------------------------------------------------------------------
-def run_case(case: Case, out: Path, seeds: int) -> dict:
-    """Every measurement of one case (cached under ``out / case.name``)."""
-    d = out / case.name
-    d.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    train_ds = record(case, d / "train.h5", TRAIN_SEED)
-    test_ds = record(case, d / "test.h5", REPORT_SEED)
-    # persistence: a model on 3/4 of the training runs, replayed on the other quarter
+def fit_and_select(case: Case, train_ds: Dataset, d: Path) -> tuple[list[int], dict, float,
+                                                                    dict]:
+    """The persistence (a model on 3/4 of the training runs, replayed on the other quarter)
+    and the model on every training run, saved to ``d / "model.safetensors"``: (selection
+    runs, selection replay, chosen ``patch_m``, model info)."""
     w = windows(case, train_ds, case.train_hop_s)
     tr, te = group_split(w.groups, 0.25, TRAIN_SEED)
     fit_runs = sorted(int(g) for g in set(w.groups[tr].tolist()))
@@ -511,6 +589,54 @@ def run_case(case: Case, out: Path, seeds: int) -> dict:
     best = max(bayes, key=lambda k: bayes[k]["acc"])
     patch_m = float(best.split()[1])
     model_info = train(case, train_ds, d / "model.safetensors")
+    return sel_runs, selection, patch_m, model_info
+
+
+def belief_classes(case: Case, model: str) -> list[str]:
+    """The belief's class list in the case's loop with ``model``."""
+    from terrain_env.registration import make_quadruped, make_rover
+    from terrain_env.wrappers.belief import find_belief
+
+    make = make_rover if case.robot == "rover" else make_quadruped
+    env = make(layout=held_out_layout(case.layout), belief=model)
+    classes = list(find_belief(env).belief_classes)
+    env.close()
+    return classes
+
+
+def run_variant(case: Case, out: Path, seeds: int) -> dict | None:
+    """Trained at the scheduler's speeds (None for the quadruped): training recording at
+    ``case.loop_speeds`` (seed 1000), persistence and model as :func:`run_case`, offline on
+    the held-out recording at those speeds (seed 21000, the one :func:`run_case` scores),
+    and the belief-driven scheduler with the Bayes filter in the loop. Cached under
+    ``out / case.name / "loop_speeds"``."""
+    var = case.at_loop_speeds()
+    if var is None:
+        return None
+    d = out / case.name / "loop_speeds"
+    d.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    train_ds = record(var, d / "train.h5", VARIANT_TRAIN_SEED)
+    test_ds = record(case, out / case.name / "test_loop_speeds.h5", LOOP_SPEEDS_SEED,
+                     case.loop_speeds)
+    sel_runs, selection, patch_m, model_info = fit_and_select(var, train_ds, d)
+    offline = offline_accuracy(var, io.load(d / "model.safetensors"), test_ds)
+    model = str(d / "model.safetensors")
+    loop = run_loop(var, model, patch_m, seeds, d / "loop", belief_classes(var, model), 1)
+    return {"case": asdict(var), "speed_mps": var.speed_mps, "train_seed": VARIANT_TRAIN_SEED,
+            "test_seed": LOOP_SPEEDS_SEED, "model": model_info, "selection_runs": sel_runs,
+            "selection": selection, "patch_m": patch_m, "offline": offline, "loop": loop,
+            "wall_s": time.perf_counter() - t0}
+
+
+def run_case(case: Case, out: Path, seeds: int) -> dict:
+    """Every measurement of one case (cached under ``out / case.name``)."""
+    d = out / case.name
+    d.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    train_ds = record(case, d / "train.h5", TRAIN_SEED)
+    test_ds = record(case, d / "test.h5", REPORT_SEED)
+    sel_runs, selection, patch_m, model_info = fit_and_select(case, train_ds, d)
     clf = io.load(d / "model.safetensors")
     offline = offline_accuracy(case, clf, test_ds)
     if case.loop_speeds is not None:
@@ -519,14 +645,7 @@ def run_case(case: Case, out: Path, seeds: int) -> dict:
     rep = replay_runs(case, clf, test_ds)
     check = replay_check(clf, test_ds, patch_m)
     model = str(d / "model.safetensors")
-    from terrain_env.registration import make_quadruped, make_rover
-    from terrain_env.wrappers.belief import find_belief
-
-    make = make_rover if case.robot == "rover" else make_quadruped
-    env = make(layout=held_out_layout(case.layout), belief=model)
-    classes = list(find_belief(env).belief_classes)
-    env.close()
-    loop = run_loop(case, model, patch_m, seeds, d / "loop", classes)
+    loop = run_loop(case, model, patch_m, seeds, d / "loop", belief_classes(case, model))
     return {"case": asdict(case), "speed_mps": case.speed_mps, "model": model_info,
             "selection_runs": sel_runs, "selection": selection, "patch_m": patch_m,
             "offline": offline, "replay": rep, "replay_check_max_diff": check, "loop": loop,
@@ -539,6 +658,8 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=10, help="in-loop episodes (seeds 20000+)")
     ap.add_argument("--cases", default=",".join(c.name for c in CASES),
                     help="comma-separated case names")
+    ap.add_argument("--variants", action=argparse.BooleanOptionalAction, default=True,
+                    help="also train at the scheduler's speeds (rover cases)")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -552,6 +673,11 @@ def main() -> None:
         if case.name in wanted:
             results["cases"][case.name] = run_case(case, out, args.seeds)
             print(f"{case.name}: {results['cases'][case.name]['wall_s']:.0f} s", flush=True)
+            var = run_variant(case, out, args.seeds) if args.variants else None
+            if var is not None:
+                results.setdefault("variants", {})[case.name] = var
+                print(f"{case.name} at the scheduler's speeds: {var['wall_s']:.0f} s",
+                      flush=True)
     results["wall_s"] = time.perf_counter() - t0
     write_json(out / "results.json", results)
     text = tables(results)

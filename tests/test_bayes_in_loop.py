@@ -61,3 +61,14 @@ def test_loop_speeds_are_the_schedulers(bil: ModuleType) -> None:
     rover = {c.name: c for c in bil.CASES}
     assert rover["rover-sarcevic2023"].loop_speeds == (0.4, 0.8, 1.6, 1.8, 2.0)
     assert rover["quadruped-sarcevic2023"].loop_speeds is None
+
+
+def test_variant_trains_at_the_schedulers_speeds(bil: ModuleType) -> None:
+    cases = {c.name: c for c in bil.CASES}
+    var = cases["rover-bai2019"].at_loop_speeds()
+    assert var.name == "rover-bai2019-loop-speeds"
+    assert var.speeds == cases["rover-bai2019"].loop_speeds == (0.4, 0.6, 0.8, 2.0)
+    assert var.speed_mps == 0.95 and var.method == "bai2019" and var.runs == 3
+    assert cases["quadruped-sarcevic2023"].at_loop_speeds() is None
+    # training block, and none of its runs is a run of another recording of the script
+    assert bil.VARIANT_TRAIN_SEED + 15 <= 10_000 and bil.VARIANT_TRAIN_SEED >= 15
