@@ -36,8 +36,14 @@ rover with ``bai2019`` (1 s windows at 100 Hz, layout ``bai2019``) and the quadr
    persistence chosen the same way on its runs, offline window accuracy on the held-out
    recording at those speeds of step 2 (seed 21000), and the belief-driven scheduler with
    ``filter="bayes"`` in the loop on seeds 20000+ (``speed_mps`` = the mean of those speeds).
-   The quadruped has no such variant: ``record_run`` walks it in one fixed trot and takes no
-   gait setting.
+7. Trained at the scheduler's gaits (the quadruped case; off with ``--no-variants``): the
+   same, with the training recording (collection seed 2000) and a held-out recording
+   (collection seed 22000) walked at each gait-table setting the scheduler uses on the course
+   (``GaitScheduler``'s settings for the course's materials and its blind setting), at the
+   task speeds it scales (the case's speeds x the setting's speed factor, capped at the
+   gait's top speed as the action is), ``case.runs`` runs per setting and speed. Its table
+   scores both models' belief-driven scheduler rows against their offline accuracy on that
+   recording.
 
 Data, models and episode rows are cached in ``--out``, so a rerun resumes; ``results.json``
 holds every number and ``tables.md`` the printed tables. Nothing is written elsewhere.
@@ -76,6 +82,8 @@ from terrain_env.utils.files import write_atomic, write_json
 TRAIN_SEED, REPORT_SEED = 0, 20_000
 LOOP_SPEEDS_SEED = 21_000  # the held-out recording at the scheduler's speeds
 VARIANT_TRAIN_SEED = 1_000  # the training recording at the scheduler's speeds (runs 1000+)
+GAIT_TRAIN_SEED = 2_000  # the quadruped's training recording at the scheduler's gaits (2000+)
+GAIT_TEST_SEED = 22_000  # the quadruped's held-out recording at the scheduler's gaits (22000+)
 PATCHES_M = (1.5, 3.0, 6.0, 12.0, 24.0, 48.0)  # Bayes persistences replayed
 EMA = 0.7  # weight of the previous belief in the EMA row
 TARGET_POINTS = 5.0  # in-loop accuracy within this many points of the offline window accuracy
@@ -98,11 +106,54 @@ class Case:
     rate_hz: float | None = None
     params: dict = field(default_factory=dict)
     recorded_speed: float | None = None  # rover: the recorded speed RecordedConditions drives
+    # quadruped: gait settings (speed_factor, step_height m, step_freq Hz) walked at each speed
+    # (None: the default trot)
+    gaits: tuple[tuple[float, float, float], ...] | None = None
+
+    def jobs(self) -> list[tuple[float, dict | None]]:
+        """(commanded speed, gait setting) per recorded run: ``runs`` per speed (and per gait
+        setting, the speed capped where the setting would drive faster than the gait's top
+        speed)."""
+        if self.gaits is None:
+            return [(float(s), None) for s in self.speeds for _ in range(self.runs)]
+        from terrain_env.experiments.collect import max_speed
+
+        top = max_speed(self.robot)
+        out = []
+        for sf, h, f in self.gaits:
+            g = {"speed_factor": sf, "step_height": h, "step_freq": f}
+            out += [(min(float(s), top / sf), g) for s in self.speeds for _ in range(self.runs)]
+        return out
 
     @property
     def speed_mps(self) -> float:
-        """The loop's ``speed_mps``: the mean recorded speed."""
-        return float(np.mean(self.speeds))
+        """The loop's ``speed_mps``: the mean recorded speed (with gait settings the mean
+        driven speed over the runs)."""
+        if self.gaits is None:
+            return float(np.mean(self.speeds))
+        return float(np.mean([s * g["speed_factor"] for s, g in self.jobs()]))
+
+    @property
+    def loop_gaits(self) -> tuple[tuple[float, float, float], ...] | None:
+        """Quadruped: the gait-table settings the scheduler uses on this course (those of its
+        materials' conditions and the blind setting), as (speed_factor, step_height,
+        step_freq); None for the rover."""
+        if self.robot != "quadruped":
+            return None
+        from policies.scripted.quadruped import GaitScheduler, condition_from_labels
+        from terrain_env.terrain.materials import get_material
+
+        sched = GaitScheduler()
+        used = {sched.settings[condition_from_labels(get_material(m).label_vector)]
+                for m in PRESETS[self.layout]["materials"]} | {sched.blind_setting}
+        return tuple(sorted((g.speed_factor, g.step_height, g.step_freq) for g in used))
+
+    def at_loop_gaits(self) -> Case | None:
+        """The quadruped case recorded at :attr:`loop_gaits` (None for the rover)."""
+        gaits = self.loop_gaits
+        if gaits is None:
+            return None
+        return replace(self, name=f"{self.name}-loop-gaits", gaits=gaits)
 
     def at_loop_speeds(self) -> Case | None:
         """The case with its recordings at :attr:`loop_speeds` in place of its own speeds
@@ -149,15 +200,16 @@ def record(case: Case, path: Path, seed: int, speeds: Sequence[float] | None = N
     speeds = case.speeds if speeds is None else tuple(speeds)
     if not path.exists():
         mats = list(PRESETS[case.layout]["materials"])
-        if len(set(mats)) == len(mats):
+        if len(set(mats)) == len(mats) and case.gaits is None:
             collect(case.robot, case.layout, speeds, case.runs, case.seconds, path,
                     seed=seed, progress=False)
         else:
             lay = TerrainLayout.from_spec({**PRESETS[case.layout], "shuffle": True})
-            jobs = [s for s in speeds for _ in range(case.runs)]
+            jobs = replace(case, speeds=speeds).jobs()
             recs = []
-            for k, speed in enumerate(jobs):
-                rec = record_run(case.robot, lay, float(speed), case.seconds, seed + k)
+            for k, (speed, gait) in enumerate(jobs):
+                rec = record_run(case.robot, lay, float(speed), case.seconds, seed + k,
+                                 gait=gait)
                 rec["attrs"].update(run_id=k, layout=case.layout)
                 recs.append(rec)
             meta = {"sample_rate_hz": recs[0].pop("_rate"), "channels":
@@ -508,8 +560,12 @@ def tables(results: dict) -> str:
             cells = [pct(o["per_terrain"][c]) if c in o["per_terrain"] else "" for c in terr]
             lines.append(f"| {what} | " + " | ".join(cells) + " |")
         lines.append("")
-    if results.get("variants"):
+    if any("loop_speeds" in results["cases"].get(n, {}).get("offline", {})
+           for n in results.get("variants", {})):
         lines += variant_tables(results)
+    if any("loop_speeds" not in results["cases"].get(n, {}).get("offline", {})
+           for n in results.get("variants", {})):
+        lines += gait_variant_tables(results)
     return "\n".join(lines)
 
 
@@ -524,7 +580,7 @@ def variant_tables(results: dict) -> list[str]:
              "gap points | within 5 | delay median s | not followed / borders | return |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | "
              "--- |"]
-    for name, v in results["variants"].items():
+    for name, v in rover_variants(results).items():
         base = results["cases"][name]
         rows = [("recorded", base, base["offline"]["loop_speeds"]),
                 ("scheduler's", v, v["offline"])]
@@ -551,7 +607,7 @@ def variant_tables(results: dict) -> list[str]:
     from policies.scripted.rover import load_speed_table
 
     table = load_speed_table()["speeds"]
-    for name, v in results["variants"].items():
+    for name, v in rover_variants(results).items():
         base = results["cases"][name]
         terr = sorted(v["offline"]["per_terrain"])
         lines += [f"**{name}**", "", "| trained at, row | " + " | ".join(terr) + " |",
@@ -571,6 +627,103 @@ def variant_tables(results: dict) -> list[str]:
                 for c in terr) + " |")
         lines.append("")
     return lines
+
+
+def rover_variants(results: dict) -> dict:
+    """The variants trained at the scheduler's speeds (cases with a seed-21000 recording)."""
+    return {n: v for n, v in results.get("variants", {}).items()
+            if "loop_speeds" in results["cases"][n]["offline"]}
+
+
+def gait_label(g: dict | Sequence[float]) -> str:
+    sf, h, f = (g["speed_factor"], g["step_height"], g["step_freq"]) if isinstance(g, dict) \
+        else g
+    return f"x{sf:g} {100 * h:g} cm {f:g} Hz"
+
+
+def gait_variant_tables(results: dict) -> list[str]:
+    """The tables of the quadruped trained at the scheduler's gaits, next to the same case
+    trained in the recordings' trot (both scored on the seed-22000 recording)."""
+    lines = ["", "## Trained at the scheduler's gaits (quadruped; held-out recording at those "
+             "settings, seed 22000; belief-driven scheduler with the Bayes filter in the loop, "
+             "seeds 20000+)", "",
+             "| case | training gaits (speed factor, step height, step freq) | calibration "
+             "(T, floor) | patch_m | offline % (one-terrain windows) | every window % | "
+             "per gait % | episodes | step acc % | gap points | within 5 | delay median s | "
+             "not followed / borders | return |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | "
+             "--- |"]
+    rovers = rover_variants(results)
+    for name, v in results["variants"].items():
+        if name in rovers:
+            continue
+        base = results["cases"][name]
+        for what, r, o in (("recorded trot: x1 7 cm 3 Hz", base, v["base_offline"]),
+                           ("scheduler's: " + ", ".join(gait_label(g) for g in
+                                                        v["case"]["gaits"]), v, v["offline"])):
+            label = next(k for k in r["loop"] if k.startswith("scheduler, bayes")
+                         and "default" not in k)
+            lp = r["loop"][label]
+            gap = 100 * (lp["acc_mean"] - o["pure"])
+            m = r["model"]
+            floor = "none" if m["floor"] is None else f"{m['floor']:.2g}"
+            per = ", ".join(f"{g}: {pct(a)}" for g, a in o["per_gait"].items())
+            lines.append(f"| {name} | {what} | {m['calibration']} ({m['temperature']:.2f}, "
+                         f"{floor}) | {r['patch_m']:g} at {r['speed_mps']:.3g} m/s | "
+                         f"{pct(o['pure'])} | {pct(o['all'])} | {per} | {len(lp['acc'])} | "
+                         f"{pct(lp['acc_mean'])} ± {100 * lp['acc_ci95']:.1f} | {gap:+.1f} | "
+                         f"{'yes' if gap >= -TARGET_POINTS else 'no'} | "
+                         f"{lp['loop_delay_median_s']:.2f} | {lp['loop_missed']} / "
+                         f"{lp['loop_borders']} | {lp['return_mean']:.2f} ± "
+                         f"{lp['return_ci95']:.2f} |")
+        terr = sorted(v["offline"]["per_terrain"])
+        lines += ["", f"**{name} per terrain** (scheduler with the Bayes filter: step acc % / "
+                  "mean speed m/s; offline: one-terrain windows %, seed 22000, at every setting "
+                  "and at the setting the table gives that terrain)", "",
+                  "| trained at, row | " + " | ".join(terr) + " |",
+                  "| --- |" + " --- |" * len(terr)]
+        for what, r, o in (("recorded trot", base, v["base_offline"]),
+                           ("scheduler's gaits", v, v["offline"])):
+            label = next(k for k in r["loop"] if k.startswith("scheduler, bayes")
+                         and "default" not in k)
+            pt = r["loop"][label]["per_terrain"]
+            lines.append(f"| {what}, loop | " + " | ".join(
+                f"{pct(pt[c]['acc'])} / {pt[c]['speed']:.2f}" if c in pt else ""
+                for c in terr) + " |")
+            lines.append(f"| {what}, offline | " + " | ".join(
+                pct(o["per_terrain"].get(c, float("nan"))) for c in terr) + " |")
+            lines.append(f"| {what}, offline at its setting | " + " | ".join(
+                pct(o["per_terrain_own_gait"].get(c, float("nan"))) for c in terr) + " |")
+        lines.append("")
+    return lines
+
+
+def offline_by_gait(case: Case, clf: Any, ds: Dataset) -> dict:
+    """:func:`offline_accuracy` on a recording at gait settings, with one-terrain window
+    accuracy per setting (``per_gait``) and per terrain at the setting the gait table gives
+    that terrain (``per_terrain_own_gait``)."""
+    from policies.scripted.quadruped import GaitScheduler, condition_from_labels
+    from terrain_env.terrain.materials import get_material
+
+    out = offline_accuracy(case, clf, ds)
+    by: dict[str, list[dict]] = {}
+    for r in ds.runs:
+        by.setdefault(gait_label(r["attrs"]["gait"]), []).append(r)
+    hits: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for g, runs in sorted(by.items()):
+        w = make_windows(Dataset(runs, ds.channels, ds.sample_rate_hz, ds.classes, ds.meta),
+                         case.window_s, 0.05, rate_hz=case.rate_hz, pure=True)
+        hits[g] = (clf.predict(w.X) == w.y, w.y)
+    out["per_gait"] = {g: float(h.mean()) for g, (h, _) in hits.items()}
+    sched = GaitScheduler()
+    own = {}
+    for c in sorted({c for _, y in hits.values() for c in set(y.tolist())}):
+        s = sched.settings[condition_from_labels(get_material(c).label_vector)]
+        h, y = hits.get(gait_label((s.speed_factor, s.step_height, s.step_freq)), (None, None))
+        if h is not None and (y == c).any():
+            own[c] = float(h[y == c].mean())
+    out["per_terrain_own_gait"] = own
+    return out
 
 
 # -- driver ------------------------------------------------------------------------------------
@@ -612,7 +765,7 @@ def run_variant(case: Case, out: Path, seeds: int) -> dict | None:
     ``out / case.name / "loop_speeds"``."""
     var = case.at_loop_speeds()
     if var is None:
-        return None
+        return run_gait_variant(case, out, seeds)
     d = out / case.name / "loop_speeds"
     d.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -627,6 +780,31 @@ def run_variant(case: Case, out: Path, seeds: int) -> dict | None:
             "test_seed": LOOP_SPEEDS_SEED, "model": model_info, "selection_runs": sel_runs,
             "selection": selection, "patch_m": patch_m, "offline": offline, "loop": loop,
             "wall_s": time.perf_counter() - t0}
+
+
+def run_gait_variant(case: Case, out: Path, seeds: int) -> dict | None:
+    """Trained at the scheduler's gaits (the quadruped; None for the rover): training
+    recording at ``case.loop_gaits`` (seed 2000), persistence and model as :func:`run_case`,
+    offline on a held-out recording at those settings (seed 22000) for this model and the
+    case's own, and the belief-driven scheduler with the Bayes filter in the loop. Cached
+    under ``out / case.name / "loop_gaits"``."""
+    var = case.at_loop_gaits()
+    if var is None:
+        return None
+    d = out / case.name / "loop_gaits"
+    d.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    train_ds = record(var, d / "train.h5", GAIT_TRAIN_SEED)
+    test_ds = record(var, d / "test.h5", GAIT_TEST_SEED)
+    sel_runs, selection, patch_m, model_info = fit_and_select(var, train_ds, d)
+    offline = offline_by_gait(var, io.load(d / "model.safetensors"), test_ds)
+    base_offline = offline_by_gait(case, io.load(out / case.name / "model.safetensors"), test_ds)
+    model = str(d / "model.safetensors")
+    loop = run_loop(var, model, patch_m, seeds, d / "loop", belief_classes(var, model), 1)
+    return {"case": asdict(var), "speed_mps": var.speed_mps, "train_seed": GAIT_TRAIN_SEED,
+            "test_seed": GAIT_TEST_SEED, "model": model_info, "selection_runs": sel_runs,
+            "selection": selection, "patch_m": patch_m, "offline": offline,
+            "base_offline": base_offline, "loop": loop, "wall_s": time.perf_counter() - t0}
 
 
 def run_case(case: Case, out: Path, seeds: int) -> dict:
@@ -659,7 +837,8 @@ def main() -> None:
     ap.add_argument("--cases", default=",".join(c.name for c in CASES),
                     help="comma-separated case names")
     ap.add_argument("--variants", action=argparse.BooleanOptionalAction, default=True,
-                    help="also train at the scheduler's speeds (rover cases)")
+                    help="also train at the scheduler's speeds (rover cases) and gaits "
+                    "(quadruped)")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -676,7 +855,8 @@ def main() -> None:
             var = run_variant(case, out, args.seeds) if args.variants else None
             if var is not None:
                 results.setdefault("variants", {})[case.name] = var
-                print(f"{case.name} at the scheduler's speeds: {var['wall_s']:.0f} s",
+                what = "gaits" if case.robot == "quadruped" else "speeds"
+                print(f"{case.name} at the scheduler's {what}: {var['wall_s']:.0f} s",
                       flush=True)
     results["wall_s"] = time.perf_counter() - t0
     write_json(out / "results.json", results)

@@ -72,3 +72,23 @@ def test_variant_trains_at_the_schedulers_speeds(bil: ModuleType) -> None:
     assert cases["quadruped-sarcevic2023"].at_loop_speeds() is None
     # training block, and none of its runs is a run of another recording of the script
     assert bil.VARIANT_TRAIN_SEED + 15 <= 10_000 and bil.VARIANT_TRAIN_SEED >= 15
+
+
+def test_quadruped_variant_walks_the_schedulers_gaits(bil: ModuleType) -> None:
+    cases = {c.name: c for c in bil.CASES}
+    quad = cases["quadruped-sarcevic2023"]
+    assert cases["rover-bai2019"].loop_gaits is None and quad.gaits is None
+    assert [s for s, g in quad.jobs()] == [0.4] * 4 + [0.7] * 4 + [1.0] * 4  # the default trot
+    assert all(g is None for _, g in quad.jobs())
+    var = quad.at_loop_gaits()
+    # fusion2025: flat x1.5, slippery/slope/blind x1.2 4 cm, soft x1.2 7 cm, uneven x0.9
+    assert var.gaits == ((0.9, 0.07, 3.5), (1.2, 0.04, 4.0), (1.2, 0.07, 4.0), (1.5, 0.04, 4.0))
+    jobs = var.jobs()
+    assert len(jobs) == 4 * 3 * 4
+    driven = [s * g["speed_factor"] for s, g in jobs]
+    assert max(driven) == pytest.approx(1.2) and min(driven) == pytest.approx(0.36)
+    assert var.speed_mps == pytest.approx(np.mean(driven))
+    seeds = {bil.TRAIN_SEED, bil.VARIANT_TRAIN_SEED, bil.REPORT_SEED, bil.LOOP_SPEEDS_SEED}
+    assert bil.GAIT_TRAIN_SEED not in seeds and bil.GAIT_TRAIN_SEED + len(jobs) <= 10_000
+    assert bil.GAIT_TRAIN_SEED >= bil.VARIANT_TRAIN_SEED + 15  # past the rover variants' runs
+    assert bil.GAIT_TEST_SEED >= bil.LOOP_SPEEDS_SEED + 15 and bil.GAIT_TEST_SEED not in seeds

@@ -64,3 +64,37 @@ def test_train_on_dataset_handles_multilabel_methods(tmp_path):
                                 hop_s=0.25, rate_hz=100.0, test_size=0.5)
     assert clf.multilabel and 0.0 <= rep["accuracy"] <= 1.0
     assert set(rep["per_label"]) == {"roughness", "slippage", "softness", "slope"}
+
+
+def test_quadruped_gait_setting(tmp_path):
+    from policies.scripted.quadruped import GaitSetting
+    from terrain_env.experiments.collect import _quadruped_action, check_gait, record_run
+    from terrain_env.terrain.layout import TerrainLayout
+
+    # the default setting is the default trot; None keeps the attributes as they were
+    for t in (0.0, 4.0):
+        a, c = _quadruped_action("mixed", 0.7, t)
+        b, d = _quadruped_action("mixed", 0.7, t, check_gait("quadruped", GaitSetting()))
+        assert np.array_equal(a, b) and np.array_equal(c, d)
+    g = GaitSetting(speed_factor=1.2, step_height=0.04, step_freq=4.0)
+    a, c = _quadruped_action("forward", 0.5, 0.0, check_gait("quadruped", g))
+    assert np.allclose(a, g.action(np.array([0.5, 0, 0, 0, 0, 0]))) and c[0] == pytest.approx(0.6)
+    lay = TerrainLayout.from_spec({"kind": "stripes", "materials": ["concrete", "grass"],
+                                   "length_m": 2.0})
+    plain = record_run("quadruped", lay, 0.5, 1.0, 4)
+    assert "gait" not in plain["attrs"] and plain["attrs"]["speed"] == 0.5
+    rec = record_run("quadruped", lay, 0.5, 1.0, 4, gait={"speed_factor": 1.2,
+                                                          "step_height": 0.04, "step_freq": 4.0})
+    assert rec["attrs"]["speed"] == pytest.approx(0.6) and rec["attrs"]["commanded_speed"] == 0.5
+    assert rec["attrs"]["gait"] == {"speed_factor": 1.2, "step_height": 0.04, "step_freq": 4.0}
+    assert np.allclose(rec["command"][:, 0], 0.6)
+    assert not np.array_equal(rec["sensors"][:50], plain["sensors"][:50])
+    with pytest.raises(ValueError, match="gait step_freq must be a number in \\[2, 4\\], got 5"):
+        check_gait("quadruped", {"step_freq": 5})
+    with pytest.raises(ValueError, match="unknown gait field\\(s\\) \\['stride'\\]"):
+        check_gait("quadruped", {"stride": 0.1})
+    with pytest.raises(ValueError, match="the rover takes none"):
+        collect("rover", "bai2019", [1.0], 1, 1.0, tmp_path / "x.h5", gait=g)
+    with pytest.raises(ValueError, match="speeds \\[1.0\\] at gait speed_factor 1.5"):
+        collect("quadruped", "bai2019", [0.5, 1.0], 1, 1.0, tmp_path / "x.h5",
+                gait={"speed_factor": 1.5})

@@ -1,7 +1,8 @@
 """``terrain-env collect``: scripted drives over a layout, recorded as an HDF5 dataset.
 
 Rover: the traverse course at constant commanded speeds (lane following on). Quadruped: the
-trot at constant speeds in several motion patterns (forward, turning, sideways, mixed). Every
+trot at constant speeds in several motion patterns (forward, turning, sideways, mixed), by
+default at speed factor 1, 7 cm steps, 3 Hz, or at a given gait setting (``gait``). Every
 physics substep is a sample: the noisy sensor stream, the true material under the robot (by
 its position at that substep), the multi-label vector, and the 6-D command. Stripe orders are
 shuffled per run so a classifier cannot learn the course order. File format:
@@ -54,11 +55,53 @@ def _whole(value) -> bool:
     return isinstance(value, numbers.Integral) and not isinstance(value, bool)
 
 
+GAIT_FIELDS = {"speed_factor": 1.0, "step_height": 0.07, "step_freq": 3.0}  # and defaults
+
+
+def check_gait(robot: str, gait) -> dict[str, float] | None:
+    """The quadruped's gait setting as a dict of :data:`GAIT_FIELDS` (missing ones at their
+    defaults, the recordings' trot), None for None, or a ValueError naming the bad value.
+
+    ``gait``: a dict or an object with those attributes (``policies.scripted.quadruped``'s
+    ``GaitSetting``). ``speed_factor`` scales the forward speed as the gait scheduler does;
+    ``step_height`` (m) and ``step_freq`` (Hz) must lie in the gait action's ranges."""
+    if gait is None:
+        return None
+    if robot != "quadruped":
+        raise ValueError(f"gait is a quadruped setting; the {robot} takes none, got {gait!r}")
+    if isinstance(gait, dict):
+        extra = sorted(set(gait) - set(GAIT_FIELDS))
+        if extra:
+            raise ValueError(f"unknown gait field(s) {extra}; allowed: {list(GAIT_FIELDS)}")
+        values = {k: gait.get(k, v) for k, v in GAIT_FIELDS.items()}
+    elif all(hasattr(gait, k) for k in GAIT_FIELDS):
+        values = {k: getattr(gait, k) for k in GAIT_FIELDS}
+    else:
+        raise ValueError(f"gait must be None, a dict or a setting with fields "
+                         f"{list(GAIT_FIELDS)}, got {gait!r}")
+    from terrain_env.robots.quadruped.gait import GAIT_RANGES
+
+    out = {}
+    for k, v in values.items():
+        lo, hi = (0.0, math.inf) if k == "speed_factor" else GAIT_RANGES[k]
+        ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+        if not ok or not (lo < v <= hi if k == "speed_factor" else lo <= v <= hi):
+            rng = "(0, inf)" if k == "speed_factor" else f"[{lo:g}, {hi:g}]"
+            raise ValueError(f"gait {k} must be a number in {rng}, got {v!r}")
+        out[k] = float(v)
+    return out
+
+
 def check_collection(robot: str, speeds: Sequence[float], runs: int, seconds: float, seed: int,
-                     variant: str | None = None) -> list[float]:
-    """The speeds as floats, or a ValueError naming the value out of range and the range."""
+                     variant: str | None = None, gait=None) -> list[float]:
+    """The speeds as floats, or a ValueError naming the value out of range and the range.
+
+    With a quadruped ``gait``, the driven speeds (``speed_factor`` x speed) must lie in the
+    range: a faster one would be clipped."""
     if robot not in ROBOTS:
         raise ValueError(f"unknown robot {robot!r}; allowed: {list(ROBOTS)}")
+    setting = check_gait(robot, gait)
+    factor = 1.0 if setting is None else setting["speed_factor"]
     top = max_speed(robot, variant)
     try:
         values = [float(v) for v in speeds]
@@ -68,6 +111,10 @@ def check_collection(robot: str, speeds: Sequence[float], runs: int, seconds: fl
     if bad or not values:
         raise ValueError(f"speeds {bad or speeds!r} are out of range: the {robot} drives "
                          f"commanded speeds in (0, {top:g}] m/s")
+    fast = [v for v in values if factor * v > top + 1e-9]
+    if fast:
+        raise ValueError(f"speeds {fast} at gait speed_factor {factor:g} drive faster than "
+                         f"{top:g} m/s, the {robot}'s top speed; at most {top / factor:g}")
     if not _whole(runs) or not 1 <= runs <= MAX_RUNS:
         raise ValueError(f"runs must be a whole number in [1, {MAX_RUNS}], got {runs!r}")
     if not (isinstance(seconds, numbers.Real) and SETTLE_S < seconds <= MAX_RUN_S):
@@ -89,8 +136,10 @@ def _make_env(robot: str, layout: TerrainLayout, variant: str | None = None):
     return QuadrupedEnv(layout=layout, action_mode="gait")
 
 
-def _quadruped_action(motion: str, speed: float, t: float) -> tuple[np.ndarray, np.ndarray]:
-    """Normalised gait action and the 6-D command it stands for."""
+def _quadruped_action(motion: str, speed: float, t: float, gait: dict[str, float] | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised gait action and the 6-D command it stands for (``gait``: a
+    :func:`check_gait` setting; the forward speed is scaled by its ``speed_factor``)."""
     from terrain_env.robots.quadruped.gait import GaitCommand, action_from_command
 
     vx, vy, wz = speed, 0.0, 0.0
@@ -101,16 +150,31 @@ def _quadruped_action(motion: str, speed: float, t: float) -> tuple[np.ndarray, 
     elif motion == "mixed":
         phase = int(t // 3.0) % 3
         vx, vy, wz = [(speed, 0.0, 0.0), (0.6 * speed, 0.0, 0.4), (0.5 * speed, 0.15, 0.0)][phase]
-    cmd = GaitCommand(vx=vx, vy=vy, yaw_rate=wz)
+    if gait is None:
+        cmd = GaitCommand(vx=vx, vy=vy, yaw_rate=wz)
+    else:
+        vx = gait["speed_factor"] * vx
+        cmd = GaitCommand(vx=vx, vy=vy, yaw_rate=wz, step_freq=gait["step_freq"],
+                          step_height=gait["step_height"])
     return action_from_command(cmd), np.array([vx, vy, 0, 0, 0, wz], np.float32)
 
 
 def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, seed: int,
-               motion: str = "forward", variant: str | None = None) -> dict:
+               motion: str = "forward", variant: str | None = None, gait=None) -> dict:
     """One scripted run; returns a dataset run dict (see ``classifiers.data``).
 
     ``variant``: the rover model (``"jackal"``, ``"small"``); ignored for the quadruped.
+    ``gait``: the quadruped's gait setting (see :func:`check_gait`; None: the default trot).
+    With one, the quadruped walks forward at ``speed_factor`` x ``speed`` (as the gait
+    scheduler scales the task's command), the run's ``speed`` attribute and command column
+    hold that driven speed, and its attributes add ``gait`` (the setting) and
+    ``commanded_speed`` (``speed``).
     """
+    setting = check_gait(robot, gait)
+    if setting is not None and setting["speed_factor"] * speed > max_speed(robot) + 1e-9:
+        raise ValueError(f"speed {speed!r} at gait speed_factor {setting['speed_factor']:g} "
+                         f"drives faster than {max_speed(robot):g} m/s, the quadruped's top "
+                         f"speed")
     env = _make_env(robot, layout, variant)
     env.reset(seed=seed)
     classes = layout.classes
@@ -120,7 +184,7 @@ def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, 
         if robot == "rover":
             action = np.array([speed / env.robot.max_speed, 0.0], np.float32)
         else:
-            action, cmd6 = _quadruped_action(motion, speed, i * env.dt)
+            action, cmd6 = _quadruped_action(motion, speed, i * env.dt, setting)
         _, _, term, trunc, info = env.step(action)
         if i >= n_settle:
             pos = env._substep_positions()
@@ -147,26 +211,32 @@ def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, 
     if not sensors:
         raise ValueError(f"{robot} run with seed {seed} at {speed} m/s recorded nothing: it "
                          f"ended ({info['termination']}) within the {SETTLE_S:g} s settle")
+    attrs = {"speed": speed, "seed": seed, "motion": motion, "robot": robot,
+             "variant": variant or ("jackal" if robot == "rover" else "default"),
+             "termination": info["termination"]}
+    if setting is not None:
+        attrs.update(speed=setting["speed_factor"] * speed, commanded_speed=speed, gait=setting)
     return {
         "sensors": np.concatenate(sensors), "terrain": np.concatenate(terrain),
         "labels": np.concatenate(labels), "command": np.concatenate(command),
-        "attrs": {"speed": speed, "seed": seed, "motion": motion, "robot": robot,
-                  "variant": variant or ("jackal" if robot == "rover" else "default"),
-                  "termination": info["termination"]},
-        "_channels": channels, "_rate": rate,
+        "attrs": attrs, "_channels": channels, "_rate": rate,
     }
 
 
 def collect(robot: str, layout: str | dict, speeds: Sequence[float], runs: int, seconds: float,
             out: str | Path, seed: int = 0, motions: Sequence[str] = ("forward",),
-            progress: bool = True, variant: str | None = None, force: bool = False) -> Path:
+            progress: bool = True, variant: str | None = None, force: bool = False,
+            gait=None) -> Path:
     """Record ``runs`` runs per (speed, motion) and write them to ``out`` (HDF5).
 
     ``variant`` picks the rover model (``"jackal"`` default, ``"small"``: paper 001's size).
+    ``gait``: the quadruped's gait setting for every run (:func:`record_run`; None: the
+    default trot; the meta then holds it under ``gait``).
     ``out`` is checked before the first run (``terrain_env.utils.outputs``; ``force``
     writes over a file of another kind).
     """
-    speeds = check_collection(robot, speeds, runs, seconds, seed, variant)
+    speeds = check_collection(robot, speeds, runs, seconds, seed, variant, gait)
+    setting = check_gait(robot, gait)
     bad = [m for m in motions if m not in MOTIONS]
     if bad or not motions:
         raise ValueError(f"unknown motion(s) {bad or motions!r}; allowed: {list(MOTIONS)}")
@@ -179,7 +249,7 @@ def collect(robot: str, layout: str | dict, speeds: Sequence[float], runs: int, 
     recs = []
     for k, (speed, motion, _) in enumerate(tqdm(jobs, desc=f"collect {robot}",
                                                 disable=not progress)):
-        rec = record_run(robot, lay, float(speed), seconds, seed + k, motion, variant)
+        rec = record_run(robot, lay, float(speed), seconds, seed + k, motion, variant, setting)
         rec["attrs"].update(run_id=k, layout=layout if isinstance(layout, str) else "custom")
         recs.append(rec)
     meta = {"sample_rate_hz": recs[0]["_rate"], "channels": list(recs[0]["_channels"]),
@@ -187,6 +257,8 @@ def collect(robot: str, layout: str | dict, speeds: Sequence[float], runs: int, 
             "variant": variant,
             "software_version": terrain_env.__version__, "seed": seed,
             "label_names": ["roughness", "slippage", "softness", "slope"]}
+    if setting is not None:
+        meta["gait"] = setting
     for r in recs:
         del r["_channels"], r["_rate"]
     out = Path(out)
