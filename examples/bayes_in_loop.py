@@ -614,19 +614,25 @@ def variant_tables(results: dict) -> list[str]:
                   "| --- |" + " --- |" * len(terr)]
         for what, r, o in (("recorded", base, base["offline"]["loop_speeds"]),
                            ("scheduler's", v, v["offline"])):
-            label = next(k for k in r["loop"] if k.startswith("scheduler, bayes")
-                         and "default" not in k)
-            pt = r["loop"][label]["per_terrain"]
-            lines.append(f"| {what}, loop | " + " | ".join(
-                f"{pct(pt[c]['acc'])} / {pt[c]['speed']:.2f}" if c in pt else ""
-                for c in terr) + " |")
-            lines.append(f"| {what}, offline | " + " | ".join(
-                pct(o["per_terrain"].get(c, float("nan"))) for c in terr) + " |")
-            lines.append(f"| {what}, offline at its speed | " + " | ".join(
-                pct(o["per_terrain_speed"].get(f"{c} at {float(table[c]):g}", float("nan")))
-                for c in terr) + " |")
+            own = {c: o["per_terrain_speed"].get(f"{c} at {float(table[c]):g}", float("nan"))
+                   for c in terr}
+            lines += terrain_rows(what, r, o, terr, "offline at its speed", own)
         lines.append("")
     return lines
+
+
+def terrain_rows(what: str, r: dict, o: dict, terr: Sequence[str], own_label: str,
+                 own: dict) -> list[str]:
+    """Per-terrain rows of one model: the loop (scheduler with the Bayes filter: step acc %
+    / mean speed), offline on every window, and offline at the terrain's own setting."""
+    label = next(k for k in r["loop"] if k.startswith("scheduler, bayes") and "default" not in k)
+    pt = r["loop"][label]["per_terrain"]
+    return [f"| {what}, loop | " + " | ".join(
+                f"{pct(pt[c]['acc'])} / {pt[c]['speed']:.2f}" if c in pt else "" for c in terr)
+            + " |",
+            f"| {what}, offline | " + " | ".join(
+                pct(o["per_terrain"].get(c, float("nan"))) for c in terr) + " |",
+            f"| {what}, {own_label} | " + " | ".join(pct(own[c]) for c in terr) + " |"]
 
 
 def rover_variants(results: dict) -> dict:
@@ -684,16 +690,8 @@ def gait_variant_tables(results: dict) -> list[str]:
                   "| --- |" + " --- |" * len(terr)]
         for what, r, o in (("recorded trot", base, v["base_offline"]),
                            ("scheduler's gaits", v, v["offline"])):
-            label = next(k for k in r["loop"] if k.startswith("scheduler, bayes")
-                         and "default" not in k)
-            pt = r["loop"][label]["per_terrain"]
-            lines.append(f"| {what}, loop | " + " | ".join(
-                f"{pct(pt[c]['acc'])} / {pt[c]['speed']:.2f}" if c in pt else ""
-                for c in terr) + " |")
-            lines.append(f"| {what}, offline | " + " | ".join(
-                pct(o["per_terrain"].get(c, float("nan"))) for c in terr) + " |")
-            lines.append(f"| {what}, offline at its setting | " + " | ".join(
-                pct(o["per_terrain_own_gait"].get(c, float("nan"))) for c in terr) + " |")
+            own = {c: o["per_terrain_own_gait"].get(c, float("nan")) for c in terr}
+            lines += terrain_rows(what, r, o, terr, "offline at its setting", own)
         lines.append("")
     return lines
 
