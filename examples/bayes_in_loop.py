@@ -585,22 +585,11 @@ def variant_tables(results: dict) -> list[str]:
         rows = [("recorded", base, base["offline"]["loop_speeds"]),
                 ("scheduler's", v, v["offline"])]
         for what, r, o in rows:
-            label = next(k for k in r["loop"] if k.startswith("scheduler, bayes")
-                         and "default" not in k)
-            lp = r["loop"][label]
-            gap = 100 * (lp["acc_mean"] - o["pure"])
-            m = r["model"]
             speeds = ", ".join(f"{s:g}" for s in r["case"]["speeds"])
-            floor = "none" if m["floor"] is None else f"{m['floor']:.2g}"
             per = ", ".join(f"{s}: {pct(a)}" for s, a in o["per_speed"].items())
-            lines.append(f"| {name} | {what}: {speeds} | {m['calibration']} ({m['temperature']:.2f}"
-                         f", {floor}) | {r['patch_m']:g} | {pct(o['pure'])} | {pct(o['all'])} | "
-                         f"{per} | {len(lp['acc'])} | {pct(lp['acc_mean'])} ± "
-                         f"{100 * lp['acc_ci95']:.1f} | {gap:+.1f} | "
-                         f"{'yes' if gap >= -TARGET_POINTS else 'no'} | "
-                         f"{lp['loop_delay_median_s']:.2f} | {lp['loop_missed']} / "
-                         f"{lp['loop_borders']} | {lp['return_mean']:.2f} ± "
-                         f"{lp['return_ci95']:.2f} |")
+            lines.append(f"| {name} | {what}: {speeds} | {calibration_cell(r)} | "
+                         f"{r['patch_m']:g} | {pct(o['pure'])} | {pct(o['all'])} | {per} | "
+                         f"{loop_cells(r, o)} |")
     lines += ["", "## Trained at the scheduler's speeds per terrain (scheduler with the Bayes "
               "filter: step acc % / mean speed m/s; offline: one-terrain windows %, seed 21000, at "
               "every speed and at the speed the table commands on that terrain)", ""]
@@ -621,12 +610,34 @@ def variant_tables(results: dict) -> list[str]:
     return lines
 
 
+def bayes_loop(r: dict) -> dict:
+    """The loop row of the belief-driven scheduler with the chosen Bayes persistence."""
+    return r["loop"][next(k for k in r["loop"] if k.startswith("scheduler, bayes")
+                          and "default" not in k)]
+
+
+def calibration_cell(r: dict) -> str:
+    m = r["model"]
+    floor = "none" if m["floor"] is None else f"{m['floor']:.2g}"
+    return f"{m['calibration']} ({m['temperature']:.2f}, {floor})"
+
+
+def loop_cells(r: dict, o: dict) -> str:
+    """Episodes, step accuracy ± CI, gap to offline, within the target, border delay,
+    borders not followed, return ± CI."""
+    lp = bayes_loop(r)
+    gap = 100 * (lp["acc_mean"] - o["pure"])
+    return (f"{len(lp['acc'])} | {pct(lp['acc_mean'])} ± {100 * lp['acc_ci95']:.1f} | "
+            f"{gap:+.1f} | {'yes' if gap >= -TARGET_POINTS else 'no'} | "
+            f"{lp['loop_delay_median_s']:.2f} | {lp['loop_missed']} / {lp['loop_borders']} | "
+            f"{lp['return_mean']:.2f} ± {lp['return_ci95']:.2f}")
+
+
 def terrain_rows(what: str, r: dict, o: dict, terr: Sequence[str], own_label: str,
                  own: dict) -> list[str]:
     """Per-terrain rows of one model: the loop (scheduler with the Bayes filter: step acc %
     / mean speed), offline on every window, and offline at the terrain's own setting."""
-    label = next(k for k in r["loop"] if k.startswith("scheduler, bayes") and "default" not in k)
-    pt = r["loop"][label]["per_terrain"]
+    pt = bayes_loop(r)["per_terrain"]
     return [f"| {what}, loop | " + " | ".join(
                 f"{pct(pt[c]['acc'])} / {pt[c]['speed']:.2f}" if c in pt else "" for c in terr)
             + " |",
@@ -667,21 +678,10 @@ def gait_variant_tables(results: dict) -> list[str]:
         for what, r, o in (("recorded trot: x1 7 cm 3 Hz", base, v["base_offline"]),
                            ("scheduler's: " + ", ".join(gait_label(g) for g in
                                                         v["case"]["gaits"]), v, v["offline"])):
-            label = next(k for k in r["loop"] if k.startswith("scheduler, bayes")
-                         and "default" not in k)
-            lp = r["loop"][label]
-            gap = 100 * (lp["acc_mean"] - o["pure"])
-            m = r["model"]
-            floor = "none" if m["floor"] is None else f"{m['floor']:.2g}"
             per = ", ".join(f"{g}: {pct(a)}" for g, a in o["per_gait"].items())
-            lines.append(f"| {name} | {what} | {m['calibration']} ({m['temperature']:.2f}, "
-                         f"{floor}) | {r['patch_m']:g} at {r['speed_mps']:.3g} m/s | "
-                         f"{pct(o['pure'])} | {pct(o['all'])} | {per} | {len(lp['acc'])} | "
-                         f"{pct(lp['acc_mean'])} ± {100 * lp['acc_ci95']:.1f} | {gap:+.1f} | "
-                         f"{'yes' if gap >= -TARGET_POINTS else 'no'} | "
-                         f"{lp['loop_delay_median_s']:.2f} | {lp['loop_missed']} / "
-                         f"{lp['loop_borders']} | {lp['return_mean']:.2f} ± "
-                         f"{lp['return_ci95']:.2f} |")
+            lines.append(f"| {name} | {what} | {calibration_cell(r)} | {r['patch_m']:g} at "
+                         f"{r['speed_mps']:.3g} m/s | {pct(o['pure'])} | {pct(o['all'])} | "
+                         f"{per} | {loop_cells(r, o)} |")
         terr = sorted(v["offline"]["per_terrain"])
         lines += ["", f"**{name} per terrain** (scheduler with the Bayes filter: step acc % / "
                   "mean speed m/s; offline: one-terrain windows %, seed 22000, at every setting "
