@@ -172,3 +172,17 @@ def test_markdown_table() -> None:
     assert "\nseeds 10000-10019 (selection block)\n" in given
     one = summary.markdown(summary.summarise(_rows(controllers=("constant",))[:2]))
     assert "comparisons in one table" not in one  # a single comparison: no warning
+
+
+def test_paired_t_interval() -> None:
+    from terrain_env.experiments.stats import paired_t
+
+    iv = paired_t([1.0, 2.0, 3.0, 4.0])  # mean 2.5, sd 1.291, t(0.975, 3) = 3.1824
+    assert iv.estimate == pytest.approx(2.5)
+    assert iv.low == pytest.approx(2.5 - 3.182446 * 1.290994 / 2, rel=1e-5)
+    assert iv.high == pytest.approx(2.5 + 3.182446 * 1.290994 / 2, rel=1e-5)
+    same = paired_t([0.3] * 3)
+    assert same.low == pytest.approx(0.3) == same.high  # no spread: a point interval
+    assert np.isnan(paired_t([1.0]).low)
+    with pytest.raises(ValueError, match="level"):
+        paired_t([1.0, 2.0], level=1.5)

@@ -214,8 +214,15 @@ def test_recheck_keeps_the_best_finalist_on_more_seeds(tmp_path: Path) -> None:
     assert r["seeds"] == [1, 2] and r["top"] == 2  # the training seeds after the tuning one
     scores = {int(k): v for k, v in r["scores"].items()}
     assert 0 in scores and len(scores) in (2, 3)  # the 2 best and the blind first trial
-    kept = max(scores, key=lambda k: (scores[k]["combined"], -k))
-    assert r["kept"] == kept == a["best_trial"]
+    best = max(scores, key=lambda k: (scores[k]["combined"], -k))
+    g = r.get("guard")
+    if best == 0:
+        assert g is None and r["kept"] == 0
+    else:  # the guard: the best finalist against the blind trial, paired on the recheck seeds
+        assert g["candidate"] == best and g["level"] == 0.95
+        assert g["passed"] == (g["low"] > 0)
+        assert r["kept"] == (best if g["passed"] else 0)
+    assert a["best_trial"] == r["kept"]
     for v in scores.values():
         assert v["combined"] == pytest.approx((v["tuning"] + 2 * v["recheck"]) / 3)
     b = _tune(tmp_path, "b", "scheduler", "oracle", 4, constant={"speed": 1.0},
@@ -223,3 +230,38 @@ def test_recheck_keeps_the_best_finalist_on_more_seeds(tmp_path: Path) -> None:
     assert b["recheck"] == r and b["params"] == a["params"]
     with pytest.raises(ValueError, match="recheck seeds 9999..10000 leave the train block"):
         _tune(tmp_path, "c", "constant", "none", 1, seed_offset=9_998, recheck_seeds=2)
+
+
+def test_recheck_guard_keeps_blind_unless_a_finalist_beats_it(monkeypatch) -> None:
+    from terrain_env.experiments import tune as tune_mod
+
+    class T:  # the fields of an Optuna trial that _recheck reads
+        def __init__(self, number, value):
+            self.number, self.value, self.params = number, value, {"x": float(number)}
+
+    table: dict[int, list[float]] = {}
+
+    class Checker:  # trial k's recheck returns are table[k], episode by episode
+        robot = controller = mode = layouts = okw = classes = executor = max_steps = None
+
+        def __init__(self, *a, **k):
+            pass
+
+        def rows(self, params):
+            return [{"return": v} for v in table[int(params["x"])]]
+
+    monkeypatch.setattr(tune_mod, "Objective", Checker)
+    trials = [T(0, 1.0), T(1, 5.0), T(2, 4.0)]  # trial 0: the blind first trial
+    blind = [0.0, 3.0, -3.0, 1.0]
+    cases = [
+        ({1: [v + 0.5 for v in blind], 2: [v + 0.2 for v in blind]}, 1, True),  # +0.5 always
+        ({1: [v - 0.5 for v in blind], 2: [v - 1.0 for v in blind]}, 0, False),  # worse
+        ({1: [3.0, 1.0, -2.0, 1.2], 2: [v - 1.0 for v in blind]}, 0, False),  # +0.3, noisy
+    ]
+    for finalists, kept, passed in cases:
+        table.clear()
+        table.update({0: blind, **finalists})
+        keep, r = tune_mod._recheck(trials, 4, 2, True, [0], Checker())
+        assert keep.number == r["kept"] == kept
+        assert (r.get("guard") or {}).get("passed") == passed
+    assert r["guard"]["candidate"] == 1 and r["guard"]["low"] < 0 < r["guard"]["gap"]

@@ -73,7 +73,7 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                    help="tune every named controller with each belief first (0: untuned)")
     p.add_argument("--tune-recheck", type=int_upto(10_000), metavar="M", default=0,
                    help="when tuning, re-score the 3 best trials and the blind one on M more "
-                        "training seeds")
+                        "training seeds; the best replaces blind only if it beats it there")
     p.add_argument("--tune-seeds", type=int_upto(10_000), metavar="N", default=4,
                    help="training seeds per layout and trial when tuning")
     p.add_argument("--stripe-length", type=float_upto(1000.0), metavar="M", default=None,

@@ -68,7 +68,8 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                         "(default: its untuned values)")
     p.add_argument("--recheck-seeds", type=int_upto(10_000), default=0, metavar="M",
                    help="re-score the 3 best trials and the blind one on M more training "
-                        "seeds and keep the best over all their episodes (0: the best trial)")
+                        "seeds and keep the best over all their episodes, if it beats the "
+                        "blind trial there (paired 95 %% t interval above 0; 0: the best trial)")
     p.add_argument("--max-steps", type=int_upto(10**7), default=None, metavar="N",
                    help="episode step limit (default: the env's)")
     add_executor(p)

@@ -47,6 +47,7 @@ class Suite:
     trials: int  # tuning trials per pair
     tune_seeds: int  # training seeds per trial
     seeds: int  # held-out episodes per pair
+    recheck_seeds: int  # fresh training seeds for each pair's finalists and the guard
 
 
 def _stripes(length_m: float) -> dict:
@@ -65,8 +66,8 @@ def standard_layouts() -> dict[str, str | dict]:
 def suites() -> dict[str, Suite]:
     std = standard_layouts()
     quick = {k: std[k] for k in ("sarcevic_3m", "sarcevic_12m", "mixed", "patches")}
-    return {"standard": Suite(std, trials=20, tune_seeds=3, seeds=20),
-            "quick": Suite(quick, trials=4, tune_seeds=2, seeds=3)}
+    return {"standard": Suite(std, trials=16, tune_seeds=2, seeds=20, recheck_seeds=6),
+            "quick": Suite(quick, trials=4, tune_seeds=2, seeds=3, recheck_seeds=2)}
 
 
 SUITES = ("standard", "quick")
@@ -111,7 +112,7 @@ def benchmark(robot: str, suite: str, out: str | os.PathLike, *,
               seeds: int | None = None, layouts: Sequence[str] | None = None,
               workers: int = 1, executor: str = "local", ray_address: str | None = None,
               progress: bool = True, force: bool = False,
-              max_steps: int | None = None, recheck_seeds: int = 0) -> list[dict]:
+              max_steps: int | None = None, recheck_seeds: int | None = None) -> list[dict]:
     """Run the suite; returns every summary row (with ``patch_m``). ``trials``, ``tune_seeds``
     and ``seeds`` override the suite's budget; ``layouts`` picks some of its layouts;
     ``max_steps`` cuts every episode short (smoke tests only: the verdicts need whole
@@ -129,6 +130,7 @@ def benchmark(robot: str, suite: str, out: str | os.PathLike, *,
             raise ValueError(f"layouts {bad} are not in the {suite} suite; it has {list(lays)}")
         lays = {n: lays[n] for n in layouts}
     trials, tune_seeds, seeds = trials or s.trials, tune_seeds or s.tune_seeds, seeds or s.seeds
+    recheck_seeds = s.recheck_seeds if recheck_seeds is None else recheck_seeds
     check_executor(executor, ray_address)
     clfs = classifier_modes(classifiers)
     loaded = {m.label: cio.load(m.source) for m in clfs}
@@ -201,7 +203,8 @@ def tuning_rows(out: Path, rows: Sequence[dict], robot: str) -> list[dict]:
             row = {"layout": lay, "pair": doc_path.parent.name,
                    "patch_m": next(r["patch_m"] for r in rows if r["layout"] == lay),
                    "train_score": doc["score"], "first_trial": doc.get("first_trial_score"),
-                   "best_trial": doc.get("best_trial")}
+                   "best_trial": doc.get("best_trial"),
+                   "guard": (doc.get("recheck") or {}).get("guard")}
             p = doc["params"]
             speeds = [v for k, v in p.items() if k.startswith("speed.")]
             if robot == "rover" and speeds:
@@ -217,9 +220,11 @@ def why_markdown(tuning: Sequence[dict]) -> str:
     lines = ["Tuning (training seeds): each pair's best score against its first trial, the "
              "blind solution (a gain of 0: the tuner found nothing better than blind). Rover "
              "schedulers: the range of the tuned speeds and the mean distance driven while the "
-             "rate-limited speed moves from one class's speed to another's.", "",
+             "rate-limited speed moves from one class's speed to another's. Guard: the best "
+             "finalist's paired gap over the blind trial on the recheck seeds (95 % t "
+             "interval); it replaces blind only when the interval is above 0.", "",
              "| layout | patch m | pair | best trial | training score | blind first trial | "
-             "training gain | tuned speeds m/s | reaction m |", "|" + " --- |" * 9]
+             "training gain | tuned speeds m/s | reaction m | guard |", "|" + " --- |" * 10]
     for t in tuning:
         first = t.get("first_trial")
         gain = t["train_score"] - first if first is not None and np.isfinite(first) else math.nan
@@ -229,8 +234,15 @@ def why_markdown(tuning: Sequence[dict]) -> str:
         lines.append(f"| {t['layout']} | {'—' if not np.isfinite(pm) else f'{pm:g}'} | "
                      f"{t['pair']} | {t['best_trial']} | {t['train_score']:.2f} | "
                      f"{'—' if first is None else f'{first:.2f}'} | {gain:+.2f} | {speeds} | "
-                     f"{react} |")
+                     f"{react} | {_guard_text(t.get('guard'))} |")
     return "\n".join(lines)
+
+
+def _guard_text(g: dict | None) -> str:
+    if not g:
+        return "—"
+    word = "kept" if g["passed"] else "blind kept"
+    return f"{word}: trial {g['candidate']} {g['gap']:+.2f} [{g['low']:.2f}, {g['high']:.2f}]"
 
 
 def _layout(robot: str, name: str, spec: str | dict, clfs: list, clf_classes: dict, seeds: int,
@@ -280,7 +292,8 @@ def verdict(oracle: dict | None, reactive_gap: tuple[float, float, float] | None
 
 def _recheck_text(budget: dict) -> str:
     n = budget.get("recheck_seeds") or 0
-    return f" (the 3 best trials and the blind one re-scored on {n} more)" if n else ""
+    return (f" (the 3 best trials and the blind one re-scored on {n} more; the best replaces "
+            f"blind only when its paired 95 % t interval there is above 0)") if n else ""
 
 
 def results_markdown(rows: Sequence[dict], robot: str, suite: str, budget: dict) -> str:

@@ -130,3 +130,22 @@ def paired_bootstrap(ours: Sequence[float], blind: Sequence[float],
     share = _ratio(est_gap, res_d, est_full, res_f, 1.0, q, False) if full is not None \
         else NAN_INTERVAL
     return PairedComparison(n, gap, gain, share, int(n_resamples), seed, level)
+
+
+def paired_t(diffs: Sequence[float], level: float = 0.95) -> Interval:
+    """Mean of paired differences with its Student-t interval: for the few fresh seeds of a
+    tuning recheck, where a percentile bootstrap over 4-12 values is too narrow. Below 2
+    values the ends are nan; identical values give a zero-width interval."""
+    from scipy import stats
+
+    if not 0 < level < 1:
+        raise ValueError(f"level must be in (0, 1), got {level!r}")
+    d = np.asarray(diffs, float)
+    if d.ndim != 1 or not np.isfinite(d).all():
+        raise ValueError("paired differences must be a finite 1-D sample")
+    n = len(d)
+    mean = float(d.mean()) if n else float("nan")
+    if n < 2:
+        return Interval(mean, float("nan"), float("nan"))
+    half = float(stats.t.ppf((1 + level) / 2, n - 1) * d.std(ddof=1) / np.sqrt(n))
+    return Interval(mean, mean - half, mean + half)

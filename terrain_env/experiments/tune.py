@@ -51,6 +51,7 @@ from terrain_env.wrappers.belief import find_belief
 SAMPLERS = ("cmaes", "tpe", "random")
 MAX_TRIALS = 10_000
 STUDY = "study.db"
+GUARD_LEVEL = 0.95  # the recheck guard's two-sided Student-t level
 
 
 def make_sampler(kind: str, seed: int, n_startup: int, x0: Mapping[str, float] | None = None):
@@ -148,7 +149,9 @@ def tune(robot: str, controller: str, belief: str | Sequence,
     tuned ``params``); default: its untuned defaults for the course. ``recheck_seeds > 0``:
     the ``recheck_top`` best trials and the blind first trial are driven again on that many
     further training seeds and the best mean over all their episodes wins, so a trial that
-    won on a lucky draw of few tuning seeds (the winner's curse) does not. A study already in
+    won on a lucky draw of few tuning seeds (the winner's curse) does not; it replaces the
+    blind first trial only if it beats it on the recheck seeds (the guard of
+    :func:`_recheck`). A study already in
     ``out`` is resumed (its settings must match); ``trials`` is the total, not the number to
     add.
     """
@@ -275,9 +278,17 @@ def tune(robot: str, controller: str, belief: str | Sequence,
 
 
 def _recheck(complete: list, n_seeds: int, top: int, has_blind: bool, seeds: Sequence[int],
-             objective: Objective) -> tuple[Any, dict]:
+             objective: Objective, level: float = GUARD_LEVEL) -> tuple[Any, dict]:
     """The trial to keep: the best by tuning score, or with ``n_seeds`` the best finalist by
-    its mean over the tuning and the recheck episodes (tuning seeds, then the next ones)."""
+    its mean over the tuning and the recheck episodes (tuning seeds, then the next ones).
+
+    With a blind first trial, the guard: that finalist replaces the blind trial only when it
+    beats it on the recheck episodes, paired by (layout, seed), with the lower end of the
+    ``level`` Student-t interval above 0. On few, noisy seeds a tuned setting has to show it
+    is better before it is kept, so tuning cannot leave a controller below its blind start
+    by luck (the winner's curse); every controller goes through the same rule."""
+    from terrain_env.experiments.stats import paired_t
+
     best = max(complete, key=lambda t: (t.value, -t.number))
     if not n_seeds:
         return best, {}
@@ -288,14 +299,25 @@ def _recheck(complete: list, n_seeds: int, top: int, has_blind: bool, seeds: Seq
                         objective.layouts, extra, objective.okw, objective.classes,
                         objective.executor, objective.max_steps)
     n_t, n_r = len(seeds), len(extra)
-    scores = {}
+    scores, returns = {}, {}
     for t in finalists:
-        again = checker(t.params)
+        returns[t.number] = [r["return"] for r in checker.rows(t.params)]
+        again = float(sum(returns[t.number]) / len(returns[t.number]))
         scores[t.number] = {"tuning": t.value, "recheck": again,
                             "combined": (t.value * n_t + again * n_r) / (n_t + n_r)}
     keep = max(finalists, key=lambda t: (scores[t.number]["combined"], -t.number))
-    return keep, {"seeds": [extra[0], extra[-1]], "top": top, "kept": keep.number,
-                  "scores": {str(k): v for k, v in scores.items()}}
+    out = {"seeds": [extra[0], extra[-1]], "top": top}
+    if has_blind and keep is not complete[0]:
+        blind = complete[0]
+        iv = paired_t([a - b for a, b in zip(returns[keep.number], returns[blind.number])],
+                      level)
+        passed = bool(iv.low > 0)  # nan (one episode) does not pass
+        out["guard"] = {"candidate": keep.number, "gap": iv.estimate, "low": iv.low,
+                        "high": iv.high, "level": level, "passed": passed}
+        if not passed:
+            keep = blind
+    out.update(kept=keep.number, scores={str(k): v for k, v in scores.items()})
+    return keep, out
 
 
 def _trial_seed(seed: int, k: int) -> int:
