@@ -265,3 +265,8 @@ def test_recheck_guard_keeps_blind_unless_a_finalist_beats_it(monkeypatch) -> No
         assert keep.number == r["kept"] == kept
         assert (r.get("guard") or {}).get("passed") == passed
     assert r["guard"]["candidate"] == 1 and r["guard"]["low"] < 0 < r["guard"]["gap"]
+    # top=1 (the default): the best trial alone is rechecked; when it is the blind one,
+    # nothing is driven again
+    table.clear()
+    keep, r = tune_mod._recheck([T(0, 9.0), T(1, 5.0)], 4, 1, True, [0], Checker())
+    assert keep.number == r["kept"] == 0 and r["scores"] == {} and "guard" not in r

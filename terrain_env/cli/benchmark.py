@@ -28,7 +28,7 @@ classifier's share of the gap closed, paired bootstrap intervals, a verdict) and
 value_vs_patch.png, plus each layout's comparison and tuning studies under layouts/.
 
 Suites: standard (every preset; sarcevic2023 stripes at 2, 3, 6, 12, 24 m; the mixed grid at 2
-and 4 m; a patches layout; 16 trials x 2 training seeds, the 3 best and the blind trial re-scored on 6
+and 4 m; a patches layout; 16 trials x 2 training seeds, the best and the blind trial re-scored on 6
 more, 20 episodes per pair) and quick (4 layouts, 4 trials x 2 seeds, recheck on 2, 3
 episodes: minutes). A tuned setting replaces the blind one only when it beats it on the recheck
 seeds (paired 95 % t interval above 0)."""
@@ -60,7 +60,7 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p.add_argument("--tune-seeds", type=int_upto(10_000), default=None, metavar="N",
                    help="training seeds per trial (default: the suite's)")
     p.add_argument("--recheck-seeds", type=int_upto(10_000), default=None, metavar="M",
-                   help="re-score each pair's 3 best trials and the blind one on M more "
+                   help="re-score each pair's best trial and the blind one on M more "
                         "training seeds; the best replaces blind only if it beats it there "
                         "(default: the suite's; 0: keep the best trial)")
     p.add_argument("--seeds", type=int_upto(10_000), default=None, metavar="N",

@@ -72,7 +72,7 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p.add_argument("--tune-trials", type=int_upto(10_000), metavar="T", default=0,
                    help="tune every named controller with each belief first (0: untuned)")
     p.add_argument("--tune-recheck", type=int_upto(10_000), metavar="M", default=0,
-                   help="when tuning, re-score the 3 best trials and the blind one on M more "
+                   help="when tuning, re-score the best trial and the blind one on M more "
                         "training seeds; the best replaces blind only if it beats it there")
     p.add_argument("--tune-seeds", type=int_upto(10_000), metavar="N", default=4,
                    help="training seeds per layout and trial when tuning")

@@ -67,7 +67,7 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                    help="the constant controller's params.json: the blind first trial "
                         "(default: its untuned values)")
     p.add_argument("--recheck-seeds", type=int_upto(10_000), default=0, metavar="M",
-                   help="re-score the 3 best trials and the blind one on M more training "
+                   help="re-score the best trial and the blind one on M more training "
                         "seeds and keep the best over all their episodes, if it beats the "
                         "blind trial there (paired 95 %% t interval above 0; 0: the best trial)")
     p.add_argument("--max-steps", type=int_upto(10**7), default=None, metavar="N",

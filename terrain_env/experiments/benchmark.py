@@ -292,7 +292,7 @@ def verdict(oracle: dict | None, reactive_gap: tuple[float, float, float] | None
 
 def _recheck_text(budget: dict) -> str:
     n = budget.get("recheck_seeds") or 0
-    return (f" (the 3 best trials and the blind one re-scored on {n} more; the best replaces "
+    return (f" (the best trial and the blind one re-scored on {n} more; the best replaces "
             f"blind only when its paired 95 % t interval there is above 0)") if n else ""
 
 

@@ -142,14 +142,15 @@ def tune(robot: str, controller: str, belief: str | Sequence,
          max_steps: int | None = None, window_s: float | None = None,
          hop_s: float | None = None, smoothing: float = 0.0, progress: bool = True,
          force: bool = False, on_trial: Callable[[int, float], None] | None = None,
-         recheck_seeds: int = 0, recheck_top: int = 3) -> dict:
+         recheck_seeds: int = 0, recheck_top: int = 1) -> dict:
     """Tune ``controller`` with ``belief`` on training seeds; returns the params document.
 
     ``constant``: the blind values to start from (the ``constant`` controller's, e.g. its own
     tuned ``params``); default: its untuned defaults for the course. ``recheck_seeds > 0``:
-    the ``recheck_top`` best trials and the blind first trial are driven again on that many
-    further training seeds and the best mean over all their episodes wins, so a trial that
-    won on a lucky draw of few tuning seeds (the winner's curse) does not; it replaces the
+    the ``recheck_top`` best trials (default: the best) and the blind first trial are driven
+    again on that many further training seeds and the best mean over all their episodes
+    wins, so a trial that won on a lucky draw of few tuning seeds (the winner's curse) does
+    not; it replaces the
     blind first trial only if it beats it on the recheck seeds (the guard of
     :func:`_recheck`). A study already in
     ``out`` is resumed (its settings must match); ``trials`` is the total, not the number to
@@ -286,7 +287,10 @@ def _recheck(complete: list, n_seeds: int, top: int, has_blind: bool, seeds: Seq
     beats it on the recheck episodes, paired by (layout, seed), with the lower end of the
     ``level`` Student-t interval above 0. On few, noisy seeds a tuned setting has to show it
     is better before it is kept, so tuning cannot leave a controller below its blind start
-    by luck (the winner's curse); every controller goes through the same rule."""
+    by luck (the winner's curse); every controller goes through the same rule. With ``top=1``
+    (the default) the finalist is the best tuning trial, chosen before the recheck seeds are
+    drawn, so the guard's interval is not biased by a choice on the same episodes; when the
+    best trial is the blind one nothing is driven again."""
     from terrain_env.experiments.stats import paired_t
 
     best = max(complete, key=lambda t: (t.value, -t.number))
@@ -295,6 +299,9 @@ def _recheck(complete: list, n_seeds: int, top: int, has_blind: bool, seeds: Seq
     extra = check_block(seeds[-1] + 1, n_seeds, "train", "recheck seeds")
     ranked = sorted(complete, key=lambda t: (-t.value, t.number))[:max(1, top)]
     finalists = ranked + ([complete[0]] if has_blind and complete[0] not in ranked else [])
+    if has_blind and finalists == [complete[0]]:
+        return complete[0], {"seeds": [extra[0], extra[-1]], "top": top,
+                             "kept": complete[0].number, "scores": {}}
     checker = Objective(objective.robot, objective.controller, objective.mode,
                         objective.layouts, extra, objective.okw, objective.classes,
                         objective.executor, objective.max_steps)
