@@ -16,6 +16,7 @@ import numpy as np
 import terrain_env  # noqa: F401  (registers the ids)
 
 PATH = Path(__file__).parent / "data" / "golden_rollouts.npz"
+VERSION_KEY = "meta/mujoco"  # physics differs between MuJoCo releases: a recording holds one
 STEPS = 120
 
 #: name -> (env id, gym.make kwargs, action mode)
@@ -88,12 +89,20 @@ def rollout(env_id: str, kwargs: dict, steps: int = STEPS) -> dict[str, np.ndarr
     return arrays
 
 
+def mujoco_version() -> str:
+    import mujoco
+
+    return mujoco.__version__
+
+
 def record(path: Path = PATH) -> None:
-    flat = {}
+    flat = {VERSION_KEY: np.asarray(mujoco_version())}
     for name, (env_id, kwargs) in CASES.items():
         for k, v in rollout(env_id, kwargs).items():
             flat[f"{name}/{k}"] = v
-    np.savez_compressed(path, **flat)
+    tmp = path.with_name(path.stem + ".tmp.npz")
+    np.savez_compressed(tmp, **flat)
+    tmp.replace(path)
     print(f"wrote {path} ({path.stat().st_size / 1e3:.0f} kB, {len(flat)} arrays)")
 
 

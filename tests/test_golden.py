@@ -1,10 +1,14 @@
-"""The recorded golden rollouts replay bit for bit (observations, streams, rewards, infos)."""
+"""The recorded golden rollouts replay bit for bit (observations, streams, rewards, infos).
+
+A recording holds one MuJoCo release's physics (contact solver changes between releases move
+trajectories far apart); under another release the comparison is skipped, naming both, and the
+per-seed determinism tests elsewhere still run."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from golden_rollouts import CASES, PATH, rollout
+from golden_rollouts import CASES, PATH, VERSION_KEY, mujoco_version, rollout
 
 
 @pytest.fixture(scope="module")
@@ -12,7 +16,12 @@ def golden():
     if not PATH.exists():
         pytest.fail(f"{PATH} is missing: record it with `python tests/golden_rollouts.py`")
     with np.load(PATH) as data:
-        return {k: data[k] for k in data.files}
+        out = {k: data[k] for k in data.files}
+    recorded = str(out.pop(VERSION_KEY, "unknown"))
+    if recorded != mujoco_version():
+        pytest.skip(f"golden rollouts were recorded with MuJoCo {recorded}, this is "
+                    f"{mujoco_version()}: re-record with `python tests/golden_rollouts.py`")
+    return out
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
