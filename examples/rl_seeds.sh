@@ -7,9 +7,12 @@
 # 800 evaluation episodes: about 4.5 hours on 2 cores; an interrupted run resumes (finished
 # folders are kept). CLF is the classifier of examples/belief_results.sh; on mixed it knows 6
 # of the 13 materials, so the oracle agent is deployed with its belief on sarcevic2023 only.
-# Run from the repository root with the venv on.
+# Run from the repository root with the venv on. The default OUT lies in the repository and
+# .gitignore tracks only each finished folder's config.json, episodes.csv and rl_compare.md:
+# commit them after a stop and the job resumes elsewhere (the aggregate reads only those), so
+# the 4.5 hours can be spread over several machines or days.
 set -euo pipefail
-OUT=${1:-runs/rl_seeds}
+OUT=${1:-docs/results/data/rl_seeds}
 CLF=${2:-runs/belief_results/rover_sarcevic_w0.5.safetensors}
 export OMP_NUM_THREADS=1
 python examples/rl_seeds.py --seeds 0,1,2,3,4 --layouts sarcevic2023,mixed --steps 100000 \

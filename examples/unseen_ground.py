@@ -4,16 +4,22 @@
 
 Trains ``sarcevic2023`` (0.5 s windows, temperature-calibrated and with a novelty threshold at
 5 % false alarms, both on held-out training runs) on rover drives over the six
-``sarcevic2023`` materials (collection seed 0, training block), then compares on courses of
-those six plus ice, snow and uneven bricks (6 m stripes, shuffled), on report seeds 20000+:
+``sarcevic2023`` materials (collection seed 0, training block). The course: those six plus
+ice, snow and uneven bricks (6 m stripes, shuffled per seed). Every controller is tuned on
+that course by the common tuner with the benchmark's budget (16 trials x 2 training seeds,
+the guard on 6 more; ``--trials`` etc. change it), then all are compared on report seeds
+20000+:
 
-* ``none``: the blind speed for the course's materials;
-* ``argmax``: the speed table at the classifier's argmax, which must name one of the six;
-* ``novelty``: Bayes-filtered belief with an ``unknown`` entry: unknown ground or a belief
-  under 0.5 takes the table's slowest speed;
-* ``oracle``: the true material's speed.
+* ``constant`` and ``reactive``: blind;
+* ``scheduler`` with ``argmax``: a speed per class at the classifier's belief, which names one
+  of the six;
+* ``scheduler`` with ``novelty``: Bayes-filtered belief with an ``unknown`` entry, so the
+  tuned scheduler also has a safe speed for unknown ground or a weak belief;
+* ``scheduler`` with the ``oracle``.
 
-Prints the comparison table and the paired gap novelty - argmax per seed with its t interval.
+The controllers know the course (they are tuned on its training seeds); the classifier never
+saw three of its materials. Prints the comparison table and the paired gaps novelty - argmax
+and novelty - blind with their bootstrap intervals (``paired.json``).
 """
 
 from __future__ import annotations
@@ -22,14 +28,12 @@ import argparse
 import json
 from pathlib import Path
 
-import numpy as np
-
 import classifiers
 from classifiers import io
 from classifiers.data import load_dataset, make_windows
 from terrain_env.experiments.collect import collect
 from terrain_env.experiments.compare import BeliefMode, compare, markdown
-from terrain_env.experiments.summary import ci95
+from terrain_env.experiments.stats import paired, paired_bootstrap
 from terrain_env.terrain.layout import PRESETS
 from terrain_env.utils.files import write_json
 
@@ -59,6 +63,9 @@ def train_model(out: Path, seed: int = 0) -> Path:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=20, help="report episodes (seeds 20000+)")
+    ap.add_argument("--trials", type=int, default=16, help="tuning trials per pair")
+    ap.add_argument("--tune-seeds", type=int, default=2, help="training seeds per trial")
+    ap.add_argument("--recheck", type=int, default=6, help="guard seeds per pair")
     ap.add_argument("--out", default="runs/unseen_ground", help="output folder")
     ap.add_argument("--workers", type=int, default=2, help="processes over episodes")
     args = ap.parse_args()
@@ -68,24 +75,31 @@ def main() -> None:
     layout = {"kind": "stripes", "materials": KNOWN + UNSEEN, "length_m": 6.0, "shuffle": True}
     modes = ["none", BeliefMode("argmax", model, {}),
              BeliefMode("novelty", model, {"filter": "bayes", "novelty": True}), "oracle"]
-    summary = compare("rover", "scripted", modes, [layout], args.seeds, out / "compare",
-                      seed_offset=20_000, workers=args.workers, force=True)
+    summary = compare("rover", "constant,reactive,scheduler", modes, [layout], args.seeds,
+                      out / "compare", seed_offset=20_000, workers=args.workers, force=True,
+                      tune_trials=args.trials, tune_seeds=args.tune_seeds,
+                      tune_recheck=args.recheck)
     print(markdown(summary))
     import csv
 
     with open(out / "compare" / "episodes.csv") as f:
         rows = list(csv.DictReader(f))
-    ret = {(r["belief"], int(r["seed"])): float(r["return"]) for r in rows}
-    seeds = sorted({s for _, s in ret})
-    gap = np.array([ret["novelty", s] - ret["argmax", s] for s in seeds])
-    vs_blind = np.array([ret["novelty", s] - ret["none", s] for s in seeds])
-    result = {"seeds": seeds, "novelty_minus_argmax": gap.tolist(),
-              "novelty_minus_argmax_mean": float(gap.mean()),
-              "novelty_minus_argmax_ci95": ci95(gap),
-              "novelty_minus_blind_mean": float(vs_blind.mean()),
-              "novelty_minus_blind_ci95": ci95(vs_blind)}
+    ret: dict[str, dict[int, float]] = {}
+    for r in rows:
+        ret.setdefault(f"{r['controller']}/{r['belief']}", {})[int(r["seed"])] = \
+            float(r["return"])
+    novelty = next(k for k in ret if k.endswith("/novelty"))
+    argmax = next(k for k in ret if k.endswith("/argmax"))
+    result = {"pairs": sorted(ret)}
+    for name, ref in (("argmax", argmax), ("blind", "constant/none"),
+                      ("reactive", "reactive/none")):
+        _, (a, b) = paired(ret[novelty], ret[ref])
+        c = paired_bootstrap(a, b, n_resamples=2000, seed=0)
+        result[f"novelty_minus_{name}"] = {"gap": c.gap.estimate, "low": c.gap.low,
+                                           "high": c.gap.high, "n": c.n,
+                                           "significant": c.gap.significant}
     write_json(out / "paired.json", result)
-    print(json.dumps({k: v for k, v in result.items() if k != "seeds"}, indent=1))
+    print(json.dumps(result, indent=1))
 
 
 if __name__ == "__main__":
