@@ -270,3 +270,19 @@ def test_recheck_guard_keeps_blind_unless_a_finalist_beats_it(monkeypatch) -> No
     table.clear()
     keep, r = tune_mod._recheck([T(0, 9.0), T(1, 5.0)], 4, 1, True, [0], Checker())
     assert keep.number == r["kept"] == 0 and r["scores"] == {} and "guard" not in r
+
+
+def test_compare_tunes_the_oracle_in_the_shape_it_is_compared_in(tmp_path: Path,
+                                                                   monkeypatch) -> None:
+    """Beside a multi-label classifier the oracle speaks labels; its scheduler is tuned so."""
+    from terrain_env.experiments import compare as cmp
+    from terrain_env.experiments import tune as _  # noqa: F401  (binds the unpatched helper)
+    from terrain_env.terrain.labels import LABEL_NAMES
+
+    # as if a multi-label classifier were among the beliefs: compare's oracle speaks labels
+    monkeypatch.setattr(cmp, "_oracle_classes", lambda modes: {"classes": LABEL_NAMES})
+    rows = cmp.compare("quadruped", "scheduler", "oracle", ["bai2019"], 1, tmp_path / "c",
+                       plots=False, progress=False, max_steps=SHORT, tune_trials=1,
+                       tune_seeds=1)
+    doc = json.loads((tmp_path / "c" / "tune" / "scheduler_oracle" / "params.json").read_text())
+    assert doc["belief_classes"] == list(LABEL_NAMES) and len(rows) == 1

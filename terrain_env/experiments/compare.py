@@ -499,6 +499,8 @@ def tune_entries(robot: str, entries: Sequence[ControllerEntry], modes: Sequence
     todo = [e for e in entries if e.spec is not None and e.spec.params is None]
     rest = [e for e in entries if e not in todo]
     pairs, _ = controller_pairs(todo, modes)
+    # the oracle is tuned in the shape it is compared in (multi-label beside such a classifier)
+    kw = {"oracle_kwargs": _oracle_classes(modes), **kw}
     const = tune(robot, "constant", "none", layouts, tune_seeds, trials,
                  out / "tune" / "constant", **kw)
     tuned: list[ControllerEntry] = []

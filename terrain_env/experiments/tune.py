@@ -142,7 +142,8 @@ def tune(robot: str, controller: str, belief: str | Sequence,
          max_steps: int | None = None, window_s: float | None = None,
          hop_s: float | None = None, smoothing: float = 0.0, progress: bool = True,
          force: bool = False, on_trial: Callable[[int, float], None] | None = None,
-         recheck_seeds: int = 0, recheck_top: int = 1) -> dict:
+         recheck_seeds: int = 0, recheck_top: int = 1,
+         oracle_kwargs: Mapping[str, Any] | None = None) -> dict:
     """Tune ``controller`` with ``belief`` on training seeds; returns the params document.
 
     ``constant``: the blind values to start from (the ``constant`` controller's, e.g. its own
@@ -154,7 +155,9 @@ def tune(robot: str, controller: str, belief: str | Sequence,
     blind first trial only if it beats it on the recheck seeds (the guard of
     :func:`_recheck`). A study already in
     ``out`` is resumed (its settings must match); ``trials`` is the total, not the number to
-    add.
+    add. ``oracle_kwargs``: the oracle's shape in the comparison the values are for (a
+    multi-label oracle beside a multi-label classifier; see ``compare``); default: the one
+    this belief implies.
     """
     import optuna
 
@@ -193,7 +196,7 @@ def tune(robot: str, controller: str, belief: str | Sequence,
     check_outputs(tune_paths(out), {f"belief {mode.label}": mode.source}
                   if mode.is_classifier else {}, force, "force=True")
     specs = {name: held_out_layout(lay) for name, lay in named_layouts(layouts).items()}
-    okw = _oracle_classes(modes)
+    okw = dict(oracle_kwargs) if oracle_kwargs is not None else _oracle_classes(modes)
     classes = belief_classes(robot, next(iter(specs.values())), mode, okw) \
         if cls.uses_belief else ()
     space = cls.space(classes)
@@ -316,7 +319,8 @@ def _recheck(complete: list, n_seeds: int, top: int, has_blind: bool, seeds: Seq
     out = {"seeds": [extra[0], extra[-1]], "top": top}
     if has_blind and keep is not complete[0]:
         blind = complete[0]
-        iv = paired_t([a - b for a, b in zip(returns[keep.number], returns[blind.number])],
+        iv = paired_t([a - b for a, b in zip(returns[keep.number], returns[blind.number],
+                                                strict=True)],
                       level)
         passed = bool(iv.low > 0)  # nan (one episode) does not pass
         out["guard"] = {"candidate": keep.number, "gap": iv.estimate, "low": iv.low,
