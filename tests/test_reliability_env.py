@@ -279,7 +279,8 @@ def test_layout_size_guards_name_their_limit(layout: dict, limit: str) -> None:
         TerrainLayout.from_spec(layout)
     with pytest.raises(ValueError, match=limit):
         RoverEnv(layout=layout)
-    assert time.perf_counter() - t < 2.0  # refused before any work
+    # refused before any work: building such a course takes minutes; 10 s absorbs a loaded CI
+    assert time.perf_counter() - t < 10.0
 
 
 def test_size_limits_can_be_raised(monkeypatch) -> None:
