@@ -240,3 +240,18 @@ def test_time_limit_keeps_its_seconds_with_another_frame_skip():
         *_, truncated, _ = env.step(np.zeros(2))
         steps += 1
     assert steps == 5 and env.unwrapped.metadata["render_fps"] == pytest.approx(10.0)
+
+
+@pytest.mark.parametrize("seed", [20008, 20009])
+def test_starts_above_a_ramp_beside_it_on_a_grid(seed: int) -> None:
+    """On these seeds the start straddles a tile border with a ramp tile under one side; the
+    start height follows the highest ground under every wheel, so nothing starts inside it."""
+    env = gym.make("terrain_env/Rover-v0", layout="mixed")
+    _, info = env.reset(seed=seed)
+    d = env.unwrapped.data
+    assert "slope" in info["wheels_terrain"] and len(set(info["wheels_terrain"])) == 2
+    assert min((d.contact[i].dist for i in range(d.ncon)), default=0.0) > -0.01
+    for _ in range(10):
+        *_, term, _, info = env.step(np.zeros(env.action_space.shape, np.float32))
+        assert not term, info.get("termination")
+    env.close()

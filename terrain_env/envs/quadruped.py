@@ -182,7 +182,10 @@ class QuadrupedEnv(TerrainEnv):
         d = self.data
         x0, y0 = 0.0, float(self.np_random.uniform(-0.05, 0.05))
         yaw = float(self.np_random.uniform(-0.05, 0.05))
-        ground = float(np.max(self.arena.height_at(np.array([-0.2, 0.0, 0.2]), y0)))
+        # the highest ground under the feet's stance footprint (a grid's tile border may run
+        # between the left and right feet, a ramp under one side)
+        px, py = np.meshgrid([-0.25, 0.0, 0.25], [-0.15, 0.0, 0.15])
+        ground = float(np.max(self.arena.height_at(px.ravel(), y0 + py.ravel())))
         free = self._free
         d.qpos[free : free + 3] = [x0, y0, self.robot.standing_height + ground + 0.01]
         d.qpos[free + 3 : free + 7] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]

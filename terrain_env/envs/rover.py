@@ -113,7 +113,8 @@ class RoverEnv(TerrainEnv):
         self._rolling = np.asarray(self.arena.rolling_table, np.float64)
         self._qfrc = self.data.qfrc_applied
         self._wheel_load = float(m.body_subtreemass[self._chassis]) * 9.81 / 4
-        self._ground_probe = np.array(self.robot.ground_probe, np.float64)
+        self._ground_probe = np.array([*self.robot.ground_probe, *self._wheel_footprint()],
+                                      np.float64)
 
     def chassis_up_z(self) -> float:
         """z component of the chassis' z axis (1 upright, 0 on its side)."""
@@ -122,16 +123,29 @@ class RoverEnv(TerrainEnv):
     def _variation_targets(self) -> tuple[int, int]:
         return self.model.site("imu").id, self._chassis
 
+    def _wheel_footprint(self) -> list[tuple[float, float]]:
+        """(dx, y) points under every wheel (its centre, front and rear rim, both sides), from
+        the model: on a grid the rover may straddle a tile border, and a ramp tile under one
+        side would otherwise hold that side's wheels inside it at the start."""
+        m, r = self.model, self.robot.wheel_radius
+        pts = []
+        for b in self._wheel_body:
+            x, y = (float(v) for v in m.body_pos[b][:2])
+            geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b and m.geom_contype[g]]
+            half_w = max((float(m.geom_size[g][1]) for g in geoms), default=0.0)
+            pts += [(x + dx, y + dy) for dx in (-r, 0.0, r) for dy in (-half_w, 0.0, half_w)]
+        return pts
+
     def _place_robot(self) -> None:
         d = self.data
         x0 = max(0.0, float(self.arena.bounds[0]) + 0.5)  # at 0 on courses with a lead-in
+        yaw = float(self.np_random.uniform(-0.05, 0.05))
+        y0 = float(self.np_random.uniform(-0.05, 0.05))
         # above the highest ground under the wheels, so it never starts inside a ramp
         probe = self._ground_probe
-        ground = self.arena.height_at(x0 + probe[:, 0], probe[:, 1])
-        d.qpos[0:3] = [x0, 0.0, self.robot.start_height + float(np.max(ground))]
-        yaw = float(self.np_random.uniform(-0.05, 0.05))
+        ground = self.arena.height_at(x0 + probe[:, 0], y0 + probe[:, 1])
+        d.qpos[0:3] = [x0, y0, self.robot.start_height + float(np.max(ground))]
         d.qpos[3:7] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
-        d.qpos[1] = float(self.np_random.uniform(-0.05, 0.05))
         mujoco.mj_forward(self.model, d)
 
     # -- robot hooks -------------------------------------------------------------------------

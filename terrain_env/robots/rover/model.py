@@ -62,7 +62,7 @@ class RoverSpec:
     max_wheel_speed: float = 30.0  # rad/s
     start_height: float = 0.15  # m, chassis start above the ground
     # (dx, y) points (m, from the start position) whose highest ground sets the start height,
-    # so the rover never starts inside a ramp; a wide robot probes under its wheels too
+    # so the rover never starts inside a ramp; the env adds points under every wheel
     ground_probe: tuple[tuple[float, float], ...] = ((-0.2, 0.0), (0.2, 0.0))
     # typical drive torque (N m), so motor effects scale to the robot's size
     torque_scale: float = 1.0
