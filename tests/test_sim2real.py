@@ -74,7 +74,7 @@ def test_a_tiny_run_writes_every_file_and_the_model_runs_in_the_loop(made_up_roo
 
 
 def test_a_simulated_drive_is_held_as_the_real_logs_are() -> None:
-    job = ("husky", get_material("asphalt"), 0.3, 1.0, 0, s2r.IMU + s2r.MOTOR, 6.5)
+    job = ("husky", get_material("asphalt"), 0.3, 1.0, 0, s2r.IMU + s2r.MOTOR, 6.5, None)
     res = s2r._drive(job)
     x = res["x"]
     assert x.shape == (100, 10) and x.dtype == np.float32  # 1 s at 100 Hz

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from terrain_env.cli._common import (
     Outcome,
+    _number,
     add_command,
     add_force,
     add_real_data,
@@ -31,6 +32,13 @@ A study per class (DIR/study-CLASS.db) is resumed when run again. Writes DIR/mat
 (the fitted materials, the split, trials, scores, versions; use it with
 terrain_env.experiments.calibrate.calibrated) and DIR/calibration.md (before/after tables).
 
+With --vibration, the robot's chassis vibration model (IMU-mount resonance and damping,
+drivetrain tone, rocking lever arms) and each class material's impact_excitation are fitted
+instead, by CMA-ES on drives recorded once without the model (the model only post-processes
+the IMU columns), and checked on drives simulated with it; --trials counts trials in all
+(0: measure the prior only). Writes DIR/materials.json (with a "vibration" entry that
+sim2real --materials reads) and DIR/vibration.md (per-axis tables before and after).
+
 Default mapping: ASPHALT=asphalt, FLOORING=flooring, ICE=ice, SANDY_LOAM=sandy_loam,
 SNOW=deep_snow."""
 
@@ -41,7 +49,14 @@ EXAMPLES = (
     "--seconds 3 --out runs/calibrate/small",
     "terrain-env calibrate-sim --root data/borealtc --mapping=SNOW=packed_snow "
     "--workers 2 --out runs/calibrate/packed",
+    "terrain-env calibrate-sim --robot husky --root data/borealtc --vibration --trials 600 "
+    "--seconds 8 --out runs/calibrate/husky-vibration",
 )
+
+
+def _trials(text: str) -> int:
+    """A whole number in [0, 20000] (0: --vibration measures only; the materials need 1)."""
+    return _number(text, int, 0, False, 20_000)
 
 
 def register(sub: argparse._SubParsersAction, parents: list) -> None:
@@ -49,14 +64,18 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                     "fit materials to real recordings' statistics (BorealTC)", DESCRIPTION,
                     EXAMPLES, parents)
     add_real_data(p, "classes to calibrate (default: every mapped class under --root)")
-    p.add_argument("--trials", type=int_upto(10_000), default=30, metavar="T",
-                   help="trials per class (a resumed study runs the rest)")
+    p.add_argument("--trials", type=_trials, default=None, metavar="T",
+                   help="trials per class (a resumed study runs the rest; default 30); with "
+                        "--vibration trials in all (default 600, 0: measure only)")
     p.add_argument("--seconds", type=float_upto(3600.0), default=4.0, metavar="S",
                    help="seconds of each simulated drive, after a 0.5 s settle (at least 2)")
     p.add_argument("--drives", type=int_upto(64), default=4, metavar="K",
                    help="drives per trial, at quantiles of the calibration runs' wheel speeds")
     p.add_argument("--sampler", choices=("cmaes", "tpe", "random"), default="cmaes",
                    help="Optuna sampler (CMA-ES starts from the catalogue material)")
+    p.add_argument("--vibration", action="store_true",
+                   help="fit the robot's chassis vibration model and the materials' "
+                        "impact_excitation (trials in all; 0: measure only)")
     p.add_argument("--workers", type=int_upto(256), default=1, metavar="N",
                    help="parallel drives (local processes)")
     p.add_argument("--seed", type=seed_int, default=0, metavar="N", help="sampler seed")
@@ -65,6 +84,8 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
 
 
 def run(args: argparse.Namespace) -> Outcome:
+    if args.vibration:
+        return _run_vibration(args)
     from terrain_env.experiments.calibrate import (
         CHECK_SEED0,
         DRIVE_SEED0,
@@ -73,20 +94,44 @@ def run(args: argparse.Namespace) -> Outcome:
         check_calibration,
     )
 
+    trials = 30 if args.trials is None else args.trials
     check_calibration(args.robot, args.dataset, args.root, args.classes, args.mapping,
-                      args.trials, args.seconds, args.drives, args.workers, args.seed,
+                      trials, args.seconds, args.drives, args.workers, args.seed,
                       args.sampler)
     check_paths(args, calibrate_paths(args.out), {"--root": args.root}, record_beside=args.out,
                 folder=True)
     began = since()
     doc = calibrate(args.robot, args.root, args.out, dataset=args.dataset, classes=args.classes,
-                    mapping=args.mapping, trials=args.trials, seconds=args.seconds,
+                    mapping=args.mapping, trials=trials, seconds=args.seconds,
                     drives=args.drives, workers=args.workers, seed=args.seed,
                     sampler=args.sampler, force=args.force)
     for cls, r in doc["classes"].items():
         print(f"{cls:<11} {r['material']:<11} distance {r['distance_before']:.3f} -> "
               f"{r['distance_after']:.3f} (check seeds {r['check_before']:.3f} -> "
               f"{r['check_after']:.3f})")
+    out = Path(args.out)
+    n = max(len(r["speeds"]) for r in doc["classes"].values())
+    return Outcome({"seed": args.seed, "drives": range(DRIVE_SEED0, DRIVE_SEED0 + n),
+                    "check": range(CHECK_SEED0, CHECK_SEED0 + n)},
+                   written_since(out, began), out)
+
+
+def _run_vibration(args: argparse.Namespace) -> Outcome:
+    from terrain_env.experiments.calibrate import CHECK_SEED0, DRIVE_SEED0
+    from terrain_env.experiments.calibrate_vibration import fit_vibration, vibration_paths
+
+    check_paths(args, vibration_paths(args.out), {"--root": args.root},
+                record_beside=args.out, folder=True)
+    began = since()
+    doc = fit_vibration(args.robot, args.root, args.out, dataset=args.dataset,
+                        classes=args.classes, mapping=args.mapping,
+                        trials=600 if args.trials is None else args.trials,
+                        seconds=args.seconds, drives=args.drives, workers=args.workers,
+                        seed=args.seed, force=args.force)
+    for cls, r in doc["classes"].items():
+        print(f"{cls:<11} {r['material']:<11} impact {r['impact_excitation']:<7.3g} distance "
+              f"{r['distance_before']:.3f} -> {r['distance_after']:.3f} (check seeds "
+              f"{r['check_distance_before']:.3f} -> {r['check_distance_after']:.3f})")
     out = Path(args.out)
     n = max(len(r["speeds"]) for r in doc["classes"].values())
     return Outcome({"seed": args.seed, "drives": range(DRIVE_SEED0, DRIVE_SEED0 + n),

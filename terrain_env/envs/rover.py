@@ -21,6 +21,7 @@ from terrain_env.robots.rover.kernels import (
     rolling_resistance,
     with_motor,
 )
+from terrain_env.robots.rover.vibration import VibrationState
 from terrain_env.sensors.noise import ChannelNoise
 from terrain_env.sensors.stream import sensor_columns
 from terrain_env.tasks.traverse import (
@@ -97,7 +98,14 @@ class RoverEnv(TerrainEnv):
         self.sensor_channels = ch + MOTOR_CHANNELS
         self._mag_ch0 = ch.index("mag_x")
         self._acc_z_ch = ch.index("acc_z")
+        self._acc_ch0 = ch.index("acc_x")
         self._mag_coupling, self._gear_amp = self.robot.motor.matrices(self.robot.torque_scale)
+        vib = self.robot.vibration
+        self._vib = None if vib is None else VibrationState(vib, m.opt.timestep,
+                                                             self.robot.wheel_radius)
+        self._impact = np.array([mat.impact_excitation for mat in self.arena.materials]
+                                + [0.0])
+        self._gyro_ch0 = ch.index("gyro_x")
         self._ch = {n: ch.index(n) for n in ("acc_x", "gyro_x", "quat_w", "wheel_vel_FL",
                                               "torque_FL")}
         self._wheel_body = [m.body(f"wheel_{w}").id for w in rover.WHEELS]
@@ -137,6 +145,8 @@ class RoverEnv(TerrainEnv):
     # -- robot hooks -------------------------------------------------------------------------
     def _start_episode(self) -> np.ndarray:
         self.drive.reset()
+        if self._vib is not None:  # only a robot with the model draws (the others unchanged)
+            self._vib.reset(int(self.np_random.integers(2**63)))
         self._raw[:] = self.data.sensordata
         self._apply_rolling_resistance()  # also fills the terrain ids for info
         return self._zero_block.copy()
@@ -155,6 +165,10 @@ class RoverEnv(TerrainEnv):
         sensors = self.stream.process(raw, (self.drive.v_cmd, self._yaw_cmd),
                                       self._motor_effects)
         self.drive.gyro_z = float(sensors[-1, self._ch["gyro_x"] + 2])
+        if self._vib is not None:
+            # the yaw loop reads the chassis' turn, not the IMU mount's rocking (a controller
+            # filters that out; fed back, the 50 Hz loop would chase the mode and scrub)
+            self.drive.gyro_z -= float(self._vib.last_gyro[2])
         self.wheel_power_sum, self.wheel_slip_sum = power_and_slip(
             raw, self._wvel_cols.start, self._trq_cols.start, self._vel_cols.start,
             self._rim_weights)
@@ -175,6 +189,10 @@ class RoverEnv(TerrainEnv):
         motor_effects(self._raw, self._trq_cols.start, self._wpos_cols.start,
                       float(self.robot.motor.gear_teeth), self._mag_coupling, self._gear_amp,
                       block, self._mag_ch0, self._acc_z_ch)
+        if self._vib is not None:  # chassis and IMU-mount vibration (``rover.vibration``)
+            self._vib.apply(self._raw, self._wpos_cols.start, self._wvel_cols.start,
+                            self._trq_cols.start, self._ids_buf, self._impact, block,
+                            self._acc_ch0, self._gyro_ch0)
 
     def _apply_rolling_resistance(self) -> None:
         """Torque opposing each wheel's rotation: material roll coefficient x static load.

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from terrain_env.experiments import calibrate as cal
+from terrain_env.robots.rover.vibration import ChassisVibration
 from terrain_env.terrain.materials import TerrainMaterial, get_material
 from terrain_env.utils.files import save_figure, write_atomic, write_json
 from terrain_env.utils.outputs import Output, check_outputs
@@ -76,6 +77,9 @@ class Plan:
     channels: tuple[str, ...]
     materials: Path | None
     fitted: dict[str, TerrainMaterial]  # material name -> fitted record (from materials)
+    #: the robot's fitted chassis vibration (a ``calibrate-sim --vibration`` materials.json);
+    #: None: the robot's own
+    vibration: ChassisVibration | None = None
 
 
 def parse_methods(methods: str | Sequence[str] | Mapping[str, dict], channel_set: str
@@ -142,7 +146,7 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
     check_block(TRAIN_SEED0, n, "train", "training drive seeds")
     check_block(TEST_SEED0, n, "report", "test drive seeds")
     fitted: dict[str, TerrainMaterial] = {}
-    path = None
+    path, vibration = None, None
     if materials is not None:
         path = Path(materials)
         if not path.is_file():
@@ -153,8 +157,11 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
         if doc.get("robot", robot) != robot:
             raise ValueError(f"{path} was fitted for the {doc['robot']!r}, not the {robot!r}; "
                              f"fitted materials belong to the robot they were fitted with")
+        from terrain_env.experiments.calibrate_vibration import load_vibration
+
+        vibration = load_vibration(path)
     return Plan(robot, root, names, table, plan_methods,
-                IMU + (MOTOR if channels == "imu+motor" else ()), path, fitted)
+                IMU + (MOTOR if channels == "imu+motor" else ()), path, fitted, vibration)
 
 
 def sim2real_paths(out: str | os.PathLike, methods: Sequence[str]) -> list[Output]:
@@ -251,10 +258,13 @@ def _drive(job: tuple) -> dict:
     """One simulated drive as the real logs would hold it: ``{"x": [n, C] at RATE_HZ or None,
     "termination": ...}``. Module-level for the executors; the material travels with the job
     and is put in place here (so fitted materials reach worker processes)."""
-    robot, material, speed, seconds, seed, channels, motor_rate = job
+    robot, material, speed, seconds, seed, channels, motor_rate, vibration = job
     from terrain_env.experiments.reproduce.common import record_session
+    from terrain_env.robots.rover.model import get_rover, robot_vibration
 
-    with cal.calibrated({material.name: material}):
+    if vibration is None:
+        vibration = get_rover(robot).vibration
+    with cal.calibrated({material.name: material}), robot_vibration(robot, vibration):
         try:
             rec = record_session("rover", material.name, speed, seconds, seed, variant=robot)
         except ValueError as e:
@@ -275,7 +285,7 @@ def _jobs(plan: Plan, mats: Mapping[str, TerrainMaterial], speeds: Mapping[str, 
         for v in speeds[c]:
             for _ in range(runs):
                 jobs.append((plan.robot, mats[c], float(v), float(seconds), seed0 + k,
-                             plan.channels, motor_rate))
+                             plan.channels, motor_rate, plan.vibration))
                 k += 1
     return jobs
 
@@ -433,6 +443,7 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
            "classes": names, "mapping": plan.mapping,
            "materials": str(plan.materials) if plan.materials else None,
            "fitted_materials": sorted(m for m in plan.mapping.values() if m in plan.fitted),
+           "vibration": plan.vibration.to_dict() if plan.vibration is not None else None,
            "channels": list(plan.channels), "rate_hz": rate, "motor_hold_hz":
            motor_rate if any(c in MOTOR for c in plan.channels) else None,
            "window_s": PAPER_WINDOW_S, "hop_s": PAPER_HOP_S,

@@ -18,6 +18,7 @@ so smooth boxes of different materials are indistinguishable, and unrealistic), 
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,6 +47,10 @@ class TerrainMaterial:
     # one value per LABEL_NAMES entry, in that order; NaN = masked ("X") as in paper 002.
     labels: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     description: str = ""
+    #: how hard the tyre lugs strike this ground, relative to asphalt (1): scales the lug-impact
+    #: excitation of a rover with a chassis vibration model (the Husky's
+    #: ``terrain_env.robots.rover.vibration``); robots without one ignore it
+    impact_excitation: float = 1.0
     extra: dict = field(default_factory=dict, compare=False, hash=False)
 
     def __post_init__(self) -> None:
@@ -57,6 +62,10 @@ class TerrainMaterial:
             raise ValueError(f"material {self.name!r}: pattern {self.pattern!r} needs an hfield")
         if min(self.friction) < 0 or self.solref[0] <= 0:
             raise ValueError(f"material {self.name!r}: friction and solref must be positive")
+        e = self.impact_excitation
+        if not isinstance(e, numbers.Real) or isinstance(e, bool) or not 0.0 <= e <= 100.0:
+            raise ValueError(f"material {self.name!r}: impact_excitation must be a number in "
+                             f"[0, 100] (1 = asphalt), got {e!r}")
         if len(self.labels) != len(LABEL_NAMES):
             raise ValueError(f"material {self.name!r}: labels {self.labels} must give one value "
                              f"per label name {LABEL_NAMES}")

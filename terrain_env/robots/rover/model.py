@@ -8,12 +8,16 @@ the BorealTC recordings (``HUSKY`` below gives each number's source).
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from terrain_env.robots.rover.constants import MAX_SPEED, WHEEL_RADIUS
+from terrain_env.robots.rover.vibration import ChassisVibration
 from terrain_env.utils.checks import check_choice
 
 _XMLS = Path(__file__).parent / "xmls"
@@ -67,6 +71,8 @@ class RoverSpec:
     # typical drive torque (N m), so motor effects scale to the robot's size
     torque_scale: float = 1.0
     motor: MotorEffects = MotorEffects()
+    # unresolved chassis and IMU-mount vibration (``vibration``); None: the rigid model alone
+    vibration: ChassisVibration | None = None
 
     @property
     def effective_track(self) -> float:
@@ -115,6 +121,7 @@ ROVERS: dict[str, RoverSpec] = {
 HUSKY = RoverSpec("husky", str(_XMLS / "rover_husky.xml"), 0.1651, 0.555, 1.0,
                   max_yaw_rate=2.0, track_factor=1.875, max_wheel_speed=9.0,
                   start_height=0.265, torque_scale=5.0, motor=MotorEffects(),
+                  vibration=ChassisVibration(),
                   ground_probe=tuple((dx, y) for dx in (-0.42, 0.0, 0.42)
                                      for y in (-0.335, 0.0, 0.335)))
 ROVERS["husky"] = HUSKY
@@ -123,3 +130,17 @@ ROVERS["husky"] = HUSKY
 def get_rover(name: str) -> RoverSpec:
     check_choice("rover", name, sorted(ROVERS))  # also for unhashable names
     return ROVERS[name]
+
+
+@contextlib.contextmanager
+def robot_vibration(name: str, vibration: ChassisVibration | None) -> Iterator[RoverSpec]:
+    """Inside the block, rover ``name`` has the chassis vibration model ``vibration`` (None:
+    none) in this process, for the envs built there; its spec is restored on leaving."""
+    saved = get_rover(name)
+    if vibration is not None and not isinstance(vibration, ChassisVibration):
+        raise ValueError(f"vibration must be a ChassisVibration or None, got {vibration!r}")
+    ROVERS[name] = dataclasses.replace(saved, vibration=vibration)
+    try:
+        yield ROVERS[name]
+    finally:
+        ROVERS[name] = saved
