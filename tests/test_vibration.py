@@ -59,7 +59,7 @@ def test_the_hashed_noise_is_standard_normal_and_depends_on_its_key_only() -> No
 def test_the_mount_resonates_at_its_frequency() -> None:
     vib = ChassisVibration(mount_freq_xy_hz=12.0, mount_freq_z_hz=30.0, damping_ratio=0.05,
                            ripple_ms2=0.0, ripple_per_nm=0.0)
-    y = add_vibration(_rolling(), CHANNELS, RATE, vib, RADIUS, 1.0, seed=3)
+    y = add_vibration(_rolling(), CHANNELS, RATE, vib, RADIUS, 1.0, 200.0, seed=3)
     f, p = welch(y[:, :3], fs=RATE, nperseg=2048, axis=0)
     assert f[np.argmax(p[:, 0])] == pytest.approx(12.0, abs=1.0)
     assert f[np.argmax(p[:, 2])] == pytest.approx(30.0, abs=1.5)
@@ -80,7 +80,7 @@ def test_the_vibration_grows_with_speed_ground_and_torque() -> None:
 
     def level(speed=0.3, impact=1.0, torque=2.0, v=vib) -> float:
         x = _rolling(speed=speed, torque=torque)
-        return float((add_vibration(x, CHANNELS, RATE, v, RADIUS, impact, 1)[:, 0]
+        return float((add_vibration(x, CHANNELS, RATE, v, RADIUS, impact, 30.0, 1)[:, 0]
                       - x[:, 0]).std())
 
     assert level(speed=1.2) == pytest.approx(2 * level(speed=0.3), rel=0.1)  # sqrt(speed)
@@ -93,15 +93,15 @@ def test_the_vibration_grows_with_speed_ground_and_torque() -> None:
 
 def test_blocks_and_whole_stream_agree() -> None:
     x, vib = _rolling(seconds=2.0), ChassisVibration()
-    whole = add_vibration(x, CHANNELS, RATE, vib, RADIUS, 1.0, seed=11)
+    whole = add_vibration(x, CHANNELS, RATE, vib, RADIUS, 1.0, 30.0, seed=11)
     st = VibrationState(vib, 1 / RATE, RADIUS)
     st.reset(11)
     out = x.copy()
-    ids, table = np.zeros(5, np.int64), np.array([1.0])
+    ids, table = np.zeros(5, np.int64), np.array([[1.0, 30.0]])
     for i in range(0, len(x), 8):  # the env's blocks of frame_skip samples
         st.apply(x[i:i + 8], 6, 10, 14, ids, table, out[i:i + 8], 0, 3)
     assert np.array_equal(out, whole)
-    assert not np.array_equal(whole, add_vibration(x, CHANNELS, RATE, vib, RADIUS, 1.0, 12))
+    assert not np.array_equal(whole, add_vibration(x, CHANNELS, RATE, vib, RADIUS, 1.0, 30.0, 12))
 
 
 def _drive(seed: int, steps: int = 60, robot: str = "husky") -> np.ndarray:

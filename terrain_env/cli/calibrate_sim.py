@@ -129,7 +129,8 @@ def _run_vibration(args: argparse.Namespace) -> Outcome:
                         seconds=args.seconds, drives=args.drives, workers=args.workers,
                         seed=args.seed, force=args.force)
     for cls, r in doc["classes"].items():
-        print(f"{cls:<11} {r['material']:<11} impact {r['impact_excitation']:<7.3g} distance "
+        print(f"{cls:<11} {r['material']:<11} impact {r['impact_excitation']:<6.3g} "
+              f"{r['impact_bandwidth_hz']:<5.3g} Hz, distance "
               f"{r['distance_before']:.3f} -> {r['distance_after']:.3f} (check seeds "
               f"{r['check_distance_before']:.3f} -> {r['check_distance_after']:.3f})")
     out = Path(args.out)

@@ -103,8 +103,8 @@ class RoverEnv(TerrainEnv):
         vib = self.robot.vibration
         self._vib = None if vib is None else VibrationState(vib, m.opt.timestep,
                                                              self.robot.wheel_radius)
-        self._impact = np.array([mat.impact_excitation for mat in self.arena.materials]
-                                + [0.0])
+        self._impact = np.array([(mat.impact_excitation, mat.impact_bandwidth_hz)
+                                 for mat in self.arena.materials] + [(0.0, 1.0)])
         self._gyro_ch0 = ch.index("gyro_x")
         self._ch = {n: ch.index(n) for n in ("acc_x", "gyro_x", "quat_w", "wheel_vel_FL",
                                               "torque_FL")}

@@ -173,12 +173,14 @@ class Param:
     start: float
 
 
-def parameter_space(material: TerrainMaterial) -> tuple[Param, ...]:
+def parameter_space(material: TerrainMaterial, impact: bool = False) -> tuple[Param, ...]:
     """The fitted parameters of ``material``, bounds around its catalogue values: texture rms
     /4..x4 and wavelength /2.5..x2.5 (at least two cells), slide friction /2..x2 (0.02-1.5),
     rolling lever /4..x4, ``solref`` time constant /2..x3 (not below 0.0125 s, five physics
     steps, unless the catalogue is) and damping ratio /2..x2, ``solimp`` dmin +-0.3 (below
-    dmax) and width /3..x3. A smooth box starts from :data:`BOX_PRIOR`'s texture."""
+    dmax) and width /3..x3. A smooth box starts from :data:`BOX_PRIOR`'s texture. With
+    ``impact`` (a robot with a chassis vibration model) also ``impact_excitation`` /3..x3
+    (0.01-100)."""
     m = material
     box = m.surface == "box"
     rms = BOX_PRIOR["roughness_rms_m"] if box else m.roughness_rms_m
@@ -198,6 +200,9 @@ def parameter_space(material: TerrainMaterial) -> tuple[Param, ...]:
         _param("solref_damping", damp, max(0.3, damp / 2), min(3.0, damp * 2), False),
         _param("solimp_dmin", dmin, max(0.01, dmin - 0.3), min(dmax - 0.01, dmin + 0.3), False),
         _param("solimp_width_m", width, width / 3, width * 3, True),
+        *((_param("impact_excitation", max(m.impact_excitation, 0.01),
+                  max(0.01, max(m.impact_excitation, 0.01) / 3),
+                  min(100.0, max(m.impact_excitation, 0.01) * 3), True),) if impact else ()),
     )
 
 
@@ -210,7 +215,7 @@ def apply_params(material: TerrainMaterial, values: Mapping[str, float]) -> Terr
     """``material`` with fitted ``values`` (names of :func:`parameter_space`); a box material
     becomes a noise heightfield of :data:`BOX_PRIOR`'s cell size."""
     m, v = material, dict(values)
-    unknown = sorted(set(v) - {p.name for p in parameter_space(m)})
+    unknown = sorted(set(v) - {p.name for p in parameter_space(m, impact=True)})
     if unknown:
         raise ValueError(f"unknown parameter(s) {unknown} for material {m.name!r}")
     changes: dict[str, Any] = {}
@@ -221,6 +226,8 @@ def apply_params(material: TerrainMaterial, values: Mapping[str, float]) -> Terr
     slide, spin, roll = m.friction
     tc, damp = m.solref
     dmin, dmax, width = m.solimp
+    if "impact_excitation" in v:
+        changes["impact_excitation"] = float(v["impact_excitation"])
     return dataclasses.replace(
         m, **changes,
         friction=(float(v.get("slide_friction", slide)), spin, float(v.get("rolling_m", roll))),
@@ -233,9 +240,9 @@ def apply_params(material: TerrainMaterial, values: Mapping[str, float]) -> Terr
 _MARK = " (calibrated)"
 
 
-def catalog_params(material: TerrainMaterial) -> dict[str, float]:
+def catalog_params(material: TerrainMaterial, impact: bool = False) -> dict[str, float]:
     """The start of each parameter (the catalogue value, or the box prior)."""
-    return {p.name: p.start for p in parameter_space(material)}
+    return {p.name: p.start for p in parameter_space(material, impact)}
 
 
 # -- using fitted materials ---------------------------------------------------------------------
@@ -496,6 +503,7 @@ def calibrate(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
     split = calibration_split(ids)
     targets = real_targets(data, split)
     top = float(get_rover(robot).max_speed)
+    impact = get_rover(robot).vibration is not None  # the ground's share of its vibration
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -505,7 +513,7 @@ def calibrate(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
         for cls in plan.classes:
             t0 = time.perf_counter()
             base = get_material(plan.mapping[cls])
-            space = parameter_space(base)
+            space = parameter_space(base, impact)
             real = targets[cls]["median"]
             speeds = drive_speeds(targets[cls]["speeds"], drives, top)
             settings = {"robot": robot, "dataset": dataset, "class": cls,
@@ -520,7 +528,7 @@ def calibrate(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
             known = study.user_attrs.get("settings")
             if known is None:
                 study.set_user_attr("settings", settings)
-                study.enqueue_trial(catalog_params(base))
+                study.enqueue_trial(catalog_params(base, impact))
             elif known != settings:
                 diff = sorted(k for k in settings if known.get(k) != settings[k])
                 raise ValueError(f"{str(out / f'study-{cls}.db')!r} holds a study with other "
@@ -528,7 +536,7 @@ def calibrate(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
             for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
                 study.tell(t.number, state=TrialState.FAIL)  # interrupted: drawn again
             done = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
-            x0 = catalog_params(base)
+            x0 = catalog_params(base, impact)
             n_startup = max(1, min(10, trials // 3))
             while done < trials:
                 study.sampler = make_sampler(sampler, (seed * 1_000_003 + done) % 2**32,
@@ -567,7 +575,7 @@ def calibrate(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
                 "trials": len(complete),
                 "params": {p.name: float(best.params[p.name]) if improved else p.start
                            for p in space},
-                "catalog_params": catalog_params(base),
+                "catalog_params": catalog_params(base, impact),
                 "bounds": {p.name: {"low": p.low, "high": p.high, "log": p.log}
                            for p in space},
                 "seconds_taken": round(time.perf_counter() - t0, 1)}

@@ -14,11 +14,12 @@ search never saw (``calibrate.CHECK_SEED0``).
   moving average, the acc and gyro band powers): the model leaves the motor channels as they
   are. The objective is the mean distance over the classes.
 * Fitted: the robot-wide mount frequencies, damping, drivetrain tone (level, load growth,
-  order), the y and z excitation shares and the three rocking lever arms, plus one
-  ``impact_excitation`` per class's material. ``impact_ms2`` and the x share stay at their
-  priors: they set the scale the materials' factors are read against.
+  order), the y and z excitation shares and the three rocking lever arms, plus per class's
+  material its ``impact_excitation`` and ``impact_bandwidth_hz``. ``impact_ms2`` and the x
+  share stay at their priors: they set the scale the materials' factors are read against.
 * Search: Optuna's CMA-ES from the priors (``ChassisVibration()``, every material at 1),
-  seeded; parameters in log scale within :func:`vibration_space`'s bounds.
+  seeded; parameters in log scale within :func:`vibration_space`'s bounds (the materials
+  start at 1 and 30 Hz).
 
 Writes ``DIR/materials.json`` (``calibrate-sim``'s format: the classes' materials with their
 fitted ``impact_excitation``, the split, and a ``vibration`` entry with the fitted robot
@@ -75,12 +76,14 @@ def vibration_space(classes: Sequence[str]) -> tuple[Bound, ...]:
         Bound("rock_radius_pitch_m", p.rock_radius_m[1], 0.05, 5.0),
         Bound("rock_radius_yaw_m", p.rock_radius_m[2], 0.05, 5.0),
         *(Bound(f"impact_{c}", 1.0, 0.02, 20.0) for c in classes),
+        *(Bound(f"bandwidth_{c}", 30.0, 3.0, 150.0) for c in classes),
     )
 
 
 def split_values(values: Mapping[str, float], classes: Sequence[str]
-                 ) -> tuple[ChassisVibration, dict[str, float]]:
-    """A trial's values as the robot's model and ``{class: impact_excitation}``."""
+                 ) -> tuple[ChassisVibration, dict[str, tuple[float, float]]]:
+    """A trial's values as the robot's model and ``{class: (impact_excitation,
+    impact_bandwidth_hz)}``."""
     p = ChassisVibration()
     v = dict(values)
     vib = dataclasses.replace(
@@ -90,7 +93,7 @@ def split_values(values: Mapping[str, float], classes: Sequence[str]
         axis_gain=(p.axis_gain[0], v["axis_gain_y"], v["axis_gain_z"]),
         rock_radius_m=(v["rock_radius_roll_m"], v["rock_radius_pitch_m"],
                        v["rock_radius_yaw_m"]))
-    return vib, {c: float(v[f"impact_{c}"]) for c in classes}
+    return vib, {c: (float(v[f"impact_{c}"]), float(v[f"bandwidth_{c}"])) for c in classes}
 
 
 # -- drives -------------------------------------------------------------------------------------
@@ -115,13 +118,14 @@ def imu_statistics(x: np.ndarray, channels: Sequence[str], rate: float) -> dict[
     return cal.statistics(np.asarray(x)[:, idx], cal.IMU_AXES, rate)
 
 
-def class_statistics(drives: Sequence[dict], vib: ChassisVibration | None, impact: float,
-                     wheel_radius: float) -> dict[str, float]:
-    """Median IMU statistics over a class's clean drives, with ``vib`` added (None: as is)."""
+def class_statistics(drives: Sequence[dict], vib: ChassisVibration | None,
+                     ground: tuple[float, float], wheel_radius: float) -> dict[str, float]:
+    """Median IMU statistics over a class's clean drives, with ``vib`` added on ``ground``
+    (``impact_excitation``, ``impact_bandwidth_hz``); None: as they are."""
     rows = []
     for d in drives:
         x = d["x"] if vib is None else add_vibration(d["x"], d["channels"], d["rate"], vib,
-                                                     wheel_radius, impact, d["seed"])
+                                                     wheel_radius, *ground, d["seed"])
         rows.append(imu_statistics(x, d["channels"], d["rate"]))
     return {k: float(np.median([r[k] for r in rows])) for k in rows[0]}
 
@@ -240,8 +244,10 @@ def fit_vibration(robot: str, root: str | os.PathLike, out: str | os.PathLike, *
             best_values, best_score = dict(study.best_params), float(study.best_value)
     vib, impact = split_values(best_values, plan.classes)
     _, sims_after = objective(best_values)
-    sims_before = {c: class_statistics(clean[c], None, 1.0, radius) for c in plan.classes}
-    fitted_mats = {c: dataclasses.replace(mats[c], impact_excitation=round(impact[c], 4))
+    sims_before = {c: class_statistics(clean[c], None, (1.0, 30.0), radius)
+                   for c in plan.classes}
+    fitted_mats = {c: dataclasses.replace(mats[c], impact_excitation=round(impact[c][0], 4),
+                                          impact_bandwidth_hz=round(impact[c][1], 2))
                    for c in plan.classes}
     # the check: drives simulated with the fitted model, on seeds the search never saw
     t2 = time.perf_counter()
@@ -251,7 +257,7 @@ def fit_vibration(robot: str, root: str | os.PathLike, out: str | os.PathLike, *
             js = [(robot, ms[c], float(s), float(seconds), cal.CHECK_SEED0 + k, v)
                   for c in plan.classes for k, s in enumerate(speeds[c])]
             rec = by_class(js, ex.map(_record, js))
-            check[label] = {c: class_statistics(rec[c], None, 1.0, radius)
+            check[label] = {c: class_statistics(rec[c], None, (1.0, 30.0), radius)
                             for c in plan.classes}
     log(f"checked on {2 * len(search_jobs)} drives in {time.perf_counter() - t2:.0f} s")
     classes_doc = {}
@@ -266,6 +272,7 @@ def fit_vibration(robot: str, root: str | os.PathLike, out: str | os.PathLike, *
             "check_distance_before": cal.distance(check["before"][c], real[c]),
             "check_distance_after": cal.distance(check["after"][c], real[c]),
             "impact_excitation": fitted_mats[c].impact_excitation,
+            "impact_bandwidth_hz": fitted_mats[c].impact_bandwidth_hz,
             "std_real": real_std_table(targets[c]),
             "std_before": std_table(check["before"][c]),
             "std_after": std_table(check["after"][c])}
@@ -319,10 +326,11 @@ def report(doc: Mapping) -> str:
              f"{s['seconds']:g} s (seeds from {s['drive_seeds']}), checked on drives with the "
              f"model (seeds from {s['check_seeds']}). Objective (mean distance over classes): "
              f"{doc['objective_prior']:.3f} (prior) -> {doc['objective_fitted']:.3f}.", "",
-             "| class | material | impact_excitation | before | after | check before | "
-             "check after |", "| --- | --- | --- | --- | --- | --- | --- |"]
+             "| class | material | impact_excitation | impact_bandwidth_hz | before | after | "
+             "check before | check after |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for c, r in doc["classes"].items():
         lines.append(f"| {c} | {r['material']} | {r['impact_excitation']:.3g} | "
+                     f"{r['impact_bandwidth_hz']:.3g} | "
                      f"{r['distance_before']:.3f} | {r['distance_after']:.3f} | "
                      f"{r['check_distance_before']:.3f} | {r['check_distance_after']:.3f} |")
     head = ("| | " + " | ".join(a.replace("_", " ") for a in cal.IMU_AXES) + " |\n"

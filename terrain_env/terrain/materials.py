@@ -51,6 +51,8 @@ class TerrainMaterial:
     #: excitation of a rover with a chassis vibration model (the Husky's
     #: ``terrain_env.robots.rover.vibration``); robots without one ignore it
     impact_excitation: float = 1.0
+    #: the bandwidth (Hz) of those lug strikes: short on hard or brittle ground, dull on soft
+    impact_bandwidth_hz: float = 30.0
     extra: dict = field(default_factory=dict, compare=False, hash=False)
 
     def __post_init__(self) -> None:
@@ -66,6 +68,10 @@ class TerrainMaterial:
         if not isinstance(e, numbers.Real) or isinstance(e, bool) or not 0.0 <= e <= 100.0:
             raise ValueError(f"material {self.name!r}: impact_excitation must be a number in "
                              f"[0, 100] (1 = asphalt), got {e!r}")
+        f = self.impact_bandwidth_hz
+        if not isinstance(f, numbers.Real) or isinstance(f, bool) or not 1.0 <= f <= 200.0:
+            raise ValueError(f"material {self.name!r}: impact_bandwidth_hz must be a number in "
+                             f"[1, 200] Hz, got {f!r}")
         if len(self.labels) != len(LABEL_NAMES):
             raise ValueError(f"material {self.name!r}: labels {self.labels} must give one value "
                              f"per label name {LABEL_NAMES}")

@@ -8,16 +8,19 @@ to the clean IMU columns of each stream block, before the sensor noise:
 
 * **Excitation** (a base acceleration ``u`` of the mount, per axis ``k``, m/s^2)::
 
-      u_k = axis_gain_k * (impact_ms2 * e * sqrt(v / 1 m/s) * n_k(t)
+      u_k = axis_gain_k * (impact_ms2 * e * sqrt(v / 1 m/s) * LP_b(n_k)(t)
                            + (ripple_ms2 + ripple_per_nm * |tau|) * tanh(v / 0.05) * r(t))
 
   ``v`` is the mean wheel rim speed (m/s), ``|tau|`` the mean wheel torque magnitude (N m),
   ``e`` the ground's ``impact_excitation`` (a material field; the mean over the four wheels'
   materials), ``n_k`` unit-variance differenced white noise (lug impacts: each kick is undone,
   so the base stays put and the input has no power at 0 Hz; their rate grows with the speed,
-  so their power does, hence the square root) and ``r`` the drivetrain tone: unit-rms
-  sines at ``ripple_order`` cycles per wheel revolution of each wheel's angle, so its pitch
-  follows the wheel speed and its amplitude the transmitted torque (gear-mesh force).
+  so their power does, hence the square root), low-passed (first order) at the ground's
+  ``impact_bandwidth_hz`` ``b`` (a material field, the wheels' mean: a lug strike on hard,
+  brittle ground is short and wide-band, on soft ground long and dull) and ``r`` the
+  drivetrain tone: unit-rms sines at ``ripple_order`` cycles per wheel revolution of each
+  wheel's angle, so its pitch follows the wheel speed and its amplitude the transmitted
+  torque (gear-mesh force).
 * **Mount**: per axis a base-excited spring-damper (natural frequency ``mount_freq_xy_hz``
   for x and y, ``mount_freq_z_hz`` for z, damping ratio ``damping_ratio``), integrated exactly
   for a held input (matrix exponential, once per build). The IMU reads the mount's absolute
@@ -74,9 +77,9 @@ class ChassisVibration:
     mount_freq_z_hz: float = 14.0
     #: damping ratio of the modes. Prior: 0.1, rubber isolators and tyres (0.05-0.15)
     damping_ratio: float = 0.1
-    #: rms base acceleration (m/s^2, 0-200 Hz) of lug impacts at 1 m/s on ground of
-    #: impact_excitation 1. Prior: 12 m/s^2, which puts the mount's response near the real
-    #: Husky's horizontal 2 m/s^2 on asphalt at its typical 0.2 m/s
+    #: rms base acceleration (m/s^2, 0-200 Hz, before the ground's low-pass) of lug impacts
+    #: at 1 m/s on ground of impact_excitation 1. Prior: 12 m/s^2, which puts the mount's
+    #: response near the real Husky's horizontal 2 m/s^2 on asphalt at its typical 0.2 m/s
     impact_ms2: float = 12.0
     #: drivetrain tone at no load (m/s^2 rms; motor commutation and gear-mesh ripple). Prior
     #: 0.5: the real Husky's ~0.8 m/s^2 on smooth ice, where the load is lowest
@@ -146,9 +149,10 @@ class VibrationState:
         self.vib = vib
         self.A, self.B, self.C = mount_matrices(vib, dt)
         self.radius = float(wheel_radius)
+        self.dt = float(dt)
         self.gain = np.asarray(vib.axis_gain, np.float64)
         self.inv_rock = 1.0 / np.asarray(vib.rock_radius_m, np.float64)
-        self.state = np.zeros((3, 2))
+        self.state = np.zeros((3, 3))  # per axis: deflection, its rate, the low-passed kick
         self.phase = np.zeros(4)
         self.seed = np.uint64(0)
         self.count = 0
@@ -167,9 +171,10 @@ class VibrationState:
               impact_table: np.ndarray, block: np.ndarray, acc0: int, gyro0: int) -> None:
         """Add the vibration of the ``len(src)`` samples to ``block``'s acc and gyro columns in
         place; ``src`` holds the wheel angle, speed and torque columns (FL FR RL RR) at the
-        given starts, ``ids[:4]`` the wheels' material ids into ``impact_table`` (-1: none)."""
+        given starts, ``ids[:4]`` the wheels' material ids into the rows of ``impact_table``
+        (``impact_excitation``, ``impact_bandwidth_hz``; -1: no ground)."""
         v = self.vib
-        vibrate(src, wpos0, wvel0, trq0, ids, impact_table, self.radius, self.seed,
+        vibrate(src, wpos0, wvel0, trq0, ids, impact_table, self.dt, self.radius, self.seed,
                 self.count, self.A, self.B, self.C, self.state, self.gain, v.impact_ms2,
                 v.ripple_ms2, v.ripple_per_nm, v.ripple_order, self.phase, self.inv_rock,
                 SPEED_ON, block, acc0, gyro0)
@@ -205,15 +210,18 @@ def hashed_normal(seed, index, axis):
 
 
 @njit(cache=True)
-def vibrate(src, wpos0, wvel0, trq0, ids, impact_table, radius, seed, count, A, B, C, state,
+def vibrate(src, wpos0, wvel0, trq0, ids, impact_table, dt, radius, seed, count, A, B, C, state,
             gain, impact_ms2, ripple_ms2, ripple_per_nm, order, phase, inv_rock, speed_on,
             block, acc0, gyro0):
     """The model of the module docstring over one block (``state`` updated in place)."""
-    e = 0.0
+    e, b, n = 0.0, 0.0, 0
     for w in range(4):
         if ids[w] >= 0:
-            e += impact_table[ids[w]]
+            e += impact_table[ids[w], 0]
+            b += impact_table[ids[w], 1]
+            n += 1
     e = e / 4.0  # a wheel off the map (id -1) strikes nothing
+    alpha = 1.0 - math.exp(-2.0 * math.pi * (b / n if n else 1.0) * dt)
     for i in range(src.shape[0]):
         v, tq, tone = 0.0, 0.0, 0.0
         for w in range(4):
@@ -226,7 +234,8 @@ def vibrate(src, wpos0, wvel0, trq0, ids, impact_table, radius, seed, count, A, 
         impact = impact_ms2 * e * math.sqrt(v)
         for k in range(3):
             kick = hashed_normal(seed, count + i, k) - hashed_normal(seed, count + i - 1, k)
-            u = gain[k] * (impact * kick * _HALF_SQRT2 + tone)
+            state[k, 2] += alpha * (kick * _HALF_SQRT2 - state[k, 2])
+            u = gain[k] * (impact * state[k, 2] + tone)
             z, zd = state[k, 0], state[k, 1]
             z1 = A[k, 0, 0] * z + A[k, 0, 1] * zd + B[k, 0] * u
             zd1 = A[k, 1, 0] * z + A[k, 1, 1] * zd + B[k, 1] * u
@@ -239,9 +248,10 @@ def vibrate(src, wpos0, wvel0, trq0, ids, impact_table, radius, seed, count, A, 
 
 def add_vibration(x: np.ndarray, channels: Sequence[str], rate_hz: float,
                   vib: ChassisVibration, wheel_radius: float, impact_excitation: float,
-                  seed: int) -> np.ndarray:
+                  impact_bandwidth_hz: float, seed: int) -> np.ndarray:
     """A float64 copy of a recorded rover stream ``x [n, channels]`` (recorded without the
-    model) with the vibration added, on one ground of ``impact_excitation``: the env's kernel
+    model) with the vibration added, on one ground of ``impact_excitation`` and
+    ``impact_bandwidth_hz``: the env's kernel
     over the whole stream, driven by the stream's wheel columns."""
     ch = list(channels)
     need = ["acc_x", "gyro_x", "wheel_pos_FL", "wheel_vel_FL", "torque_FL"]
@@ -252,7 +262,7 @@ def add_vibration(x: np.ndarray, channels: Sequence[str], rate_hz: float,
     st = VibrationState(vib, 1.0 / float(rate_hz), wheel_radius)
     st.reset(seed)
     ids = np.zeros(5, np.int64)
-    table = np.array([float(impact_excitation)])
+    table = np.array([[float(impact_excitation), float(impact_bandwidth_hz)]])
     st.apply(out, ch.index("wheel_pos_FL"), ch.index("wheel_vel_FL"), ch.index("torque_FL"),
              ids, table, out, ch.index("acc_x"), ch.index("gyro_x"))
     return out
