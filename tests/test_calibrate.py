@@ -100,6 +100,16 @@ def test_parameter_bounds_hold_the_catalogue_and_apply_round_trips() -> None:
         cal.apply_params(get_material("ice"), {"stickiness": 1.0})
 
 
+def test_a_robot_with_a_vibration_model_also_fits_the_grounds_impact() -> None:
+    m = get_material("asphalt")
+    assert "impact_excitation" not in cal.catalog_params(m)  # the Jackal: no vibration model
+    space = {p.name: p for p in cal.parameter_space(m, impact=True)}
+    p = space["impact_excitation"]
+    assert (p.low, p.start, p.high, p.log) == pytest.approx(
+        (m.impact_excitation / 3, m.impact_excitation, m.impact_excitation * 3, True))
+    assert cal.apply_params(m, {"impact_excitation": 2.5}).impact_excitation == 2.5
+
+
 def test_fitted_materials_replace_catalogue_names_inside_the_block(tmp_path) -> None:
     import gymnasium as gym
 

@@ -167,6 +167,31 @@ def test_fitted_materials_are_the_ones_driven(made_up_root, tmp_path, monkeypatc
     assert seen == [rough]
 
 
+def test_a_fitted_vibration_model_is_the_one_driven(made_up_root, tmp_path, monkeypatch) -> None:
+    from terrain_env.robots.rover.vibration import ChassisVibration
+
+    vib = ChassisVibration(mount_freq_xy_hz=21.0)
+    path = tmp_path / "materials.json"
+    path.write_text(json.dumps({"format": cal.FORMAT, "robot": "husky", "materials": {},
+                                "vibration": vib.to_dict()}))
+    seen = []
+
+    def stop(job):
+        seen.append(job[-1])
+        raise RuntimeError("stop after the first drive")
+
+    monkeypatch.setattr(s2r, "_drive", stop)
+    with pytest.raises(RuntimeError, match="stop after"):
+        s2r.sim2real("husky", made_up_root, tmp_path / "out", methods="rf-tdf",
+                     classes=["ICE", "ASPHALT"], materials=path, seconds=2.5, speeds=1, runs=1,
+                     log=lambda s: None)
+    assert seen == [vib]
+    path.write_text(json.dumps({"format": cal.FORMAT, "robot": "husky", "materials": {},
+                                "vibration": {**vib.to_dict(), "damping_ratio": 9.0}}))
+    with pytest.raises(ValueError, match="vibration entry does not load .*damping_ratio"):
+        s2r.check_sim2real("husky", "borealtc", made_up_root, "rf-tdf", materials=path)
+
+
 @pytest.mark.skipif(not BOREALTC.is_dir(), reason="BorealTC is not at ../shared/data/borealtc")
 def test_on_borealtc_the_split_is_calibrate_sims_and_the_speeds_are_real() -> None:
     plan = s2r.check_sim2real("husky", "borealtc", BOREALTC, "rf-tdf")
