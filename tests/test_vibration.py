@@ -104,22 +104,28 @@ def test_blocks_and_whole_stream_agree() -> None:
     assert not np.array_equal(whole, add_vibration(x, CHANNELS, RATE, vib, RADIUS, 1.0, 30.0, 12))
 
 
-def _drive(seed: int, steps: int = 60, robot: str = "husky") -> np.ndarray:
-    env = gym.make("terrain_env/Rover-v0", robot=robot)
+def _drive(seed: int, steps: int = 130) -> tuple[np.ndarray, tuple[str, ...]]:
+    env = gym.make("terrain_env/Rover-v0", robot="husky",
+                   layout={"kind": "stripes", "materials": ["asphalt"]})
     env.reset(seed=seed)
     rows = [env.step(np.array([0.3, 0.0], np.float32))[4]["sensors"] for _ in range(steps)]
+    channels = env.unwrapped.sensor_channels
     env.close()
-    return np.concatenate(rows)
+    return np.concatenate(rows), channels
 
 
 def test_the_husky_is_deterministic_under_a_seed_and_shakes() -> None:
-    a, b, c = _drive(0), _drive(0), _drive(1)
+    from terrain_env.experiments.calibrate import statistics
+
+    (a, ch), (b, _), (c, _) = _drive(0), _drive(0), _drive(1)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
     with robot_vibration("husky", None):
-        quiet = _drive(0)
+        quiet, _ = _drive(0)
     assert get_rover("husky").vibration is not None  # restored on leaving
-    hp = lambda s: s[40:, 0] - np.convolve(s[40:, 0], np.ones(40) / 40, "same")  # noqa: E731
-    assert hp(a)[50:-50].std() > 2 * hp(quiet)[50:-50].std()
+    loud, calm = statistics(a[200:], ch, RATE), statistics(quiet[200:], ch, RATE)
+    assert loud["var_acc_x"] > 4 * calm["var_acc_x"] and loud["var_acc_y"] > 4 * calm[
+        "var_acc_y"]
+    assert loud["motor_current"] == pytest.approx(calm["motor_current"], rel=0.2)
 
 
 def test_the_other_rovers_have_no_vibration_model() -> None:

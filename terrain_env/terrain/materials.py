@@ -47,9 +47,10 @@ class TerrainMaterial:
     # one value per LABEL_NAMES entry, in that order; NaN = masked ("X") as in paper 002.
     labels: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     description: str = ""
-    #: how hard the tyre lugs strike this ground, relative to asphalt (1): scales the lug-impact
-    #: excitation of a rover with a chassis vibration model (the Husky's
-    #: ``terrain_env.robots.rover.vibration``); robots without one ignore it
+    #: how hard the tyre lugs strike this ground: scales the lug-impact excitation of a rover
+    #: with a chassis vibration model (the Husky's ``terrain_env.robots.rover.vibration``; 1 =
+    #: its ``impact_ms2``); robots without one ignore it. 1 is an unfitted prior; the BorealTC
+    #: grounds carry fitted values
     impact_excitation: float = 1.0
     #: the bandwidth (Hz) of those lug strikes: short on hard or brittle ground, dull on soft
     impact_bandwidth_hz: float = 30.0
@@ -145,6 +146,7 @@ _CATALOG = [
     TerrainMaterial(
         "ice", (0.05, 0.001, 0.0005), _STIFF_REF, _STIFF_IMP,
         surface="box", rgba=(0.75, 0.88, 0.97, 1), labels=(0, 1, 0, 0), description="ice",
+        impact_excitation=5.1878, impact_bandwidth_hz=10.38,
     ),
     TerrainMaterial(
         "carpet", (0.8, 0.005, 0.004), (0.02, 1.0), (0.6, 0.95, 0.01),
@@ -176,7 +178,9 @@ _CATALOG = [
 # 0.04-0.05 on packed snow and dirt roads, 0.1-0.3 in loose soil and deep snow), the soft ones
 # ordered as BorealTC's median motor currents (asphalt and flooring 2.3 A, snow 6.5 A, sandy
 # loam 9.3 A); sinkage from soft contact (low ``solimp`` dmin, wide width), whose damping also
-# drags a sunk wheel (docs/terrain.md, "Sinkage and resistance").
+# drags a sunk wheel (docs/terrain.md, "Sinkage and resistance"). The ``impact_*`` fields of the
+# BorealTC grounds (and of ``ice``) are the Husky's vibration fit (``HUSKY_VIBRATION`` in
+# ``terrain_env.robots.rover.model``); they move only a robot with a vibration model.
 _DATASET_CATALOG = [
     TerrainMaterial(
         "asphalt", (0.8, 0.005, 0.0015), _STIFF_REF, _STIFF_IMP,
@@ -184,6 +188,7 @@ _DATASET_CATALOG = [
         hfield_cell_m=0.02, rgba=(0.30, 0.30, 0.32, 1), labels=(0, 0, 0, 0),
         description="asphalt road: 1 mm texture at 8 cm (coarser than concrete), rolling "
                     "coefficient 0.015",
+        impact_excitation=5.3963, impact_bandwidth_hz=54.2,
     ),
     TerrainMaterial(
         "flooring", (0.6, 0.005, 0.0012), _STIFF_REF, _STIFF_IMP,
@@ -191,6 +196,7 @@ _DATASET_CATALOG = [
         hfield_cell_m=0.05, rgba=(0.72, 0.62, 0.48, 1), labels=(0, 0, 0, 0),
         description="indoor flooring (vinyl or sealed concrete): smooth, 0.3 mm undulation, "
                     "rolling coefficient 0.012",
+        impact_excitation=0.0375, impact_bandwidth_hz=90.39,
     ),
     TerrainMaterial(
         "sandy_loam", (0.55, 0.01, 0.02), (0.03, 1.0), (0.15, 0.95, 0.025),
@@ -198,6 +204,7 @@ _DATASET_CATALOG = [
         hfield_cell_m=0.05, rgba=(0.55, 0.42, 0.28, 1), labels=(0, 1, 1, 0),
         description="sandy / silty loam forest trail (BorealTC's SANDY_LOAM): sinkage, "
                     "rolling coefficient 0.2, 6 mm ruts at 0.25 m",
+        impact_excitation=18.5667, impact_bandwidth_hz=5.28,
     ),
     TerrainMaterial(
         "packed_snow", (0.3, 0.005, 0.004), (0.02, 1.0), (0.5, 0.95, 0.01),
@@ -213,6 +220,7 @@ _DATASET_CATALOG = [
         # 5 mm texture: with 8 mm, a start in a hollow held the Husky in place for good
         description="deep, loose snow (BorealTC's SNOW): the deepest sinkage, whose drag "
                     "adds to a rolling coefficient of 0.12; slippery, 5 mm texture at 0.3 m",
+        impact_excitation=13.869, impact_bandwidth_hz=32.39,
     ),
     TerrainMaterial(
         "dirt_road", (0.65, 0.005, 0.005), (0.02, 1.0), (0.8, 0.95, 0.005),

@@ -118,10 +118,20 @@ ROVERS: dict[str, RoverSpec] = {
 #:   height); it starts 13 mm higher, above the highest ground under its wheels' outer edges
 #:   (``ground_probe``): its 0.67 m width reaches into the next tile of a grid, where a ramp
 #:   would otherwise hold a wheel.
+#: The Husky's chassis vibration (``vibration``): ``ChassisVibration``'s priors fitted to
+#: BorealTC's calibration half (4 significant digits of ``terrain-env calibrate-sim --robot
+#: husky --vibration --trials 1500 --seconds 8``, docs/results/2026-12-22-husky-vibration.md;
+#: the grounds' fitted factors are the data-set materials' ``impact_*`` fields). A 5.7 Hz
+#: horizontal mode (the chassis rocking on its tyres), a stiff 28 Hz vertical one, 11 %
+#: damping, a tone 24 times per wheel turn that grows with the load, lever arms of 1.3-1.8 m.
+HUSKY_VIBRATION = ChassisVibration(
+    mount_freq_xy_hz=5.74, mount_freq_z_hz=28.47, damping_ratio=0.1081, impact_ms2=12.0,
+    ripple_ms2=0.1223, ripple_per_nm=0.05449, ripple_order=23.82,
+    axis_gain=(1.0, 0.9674, 0.2022), rock_radius_m=(1.598, 1.338, 1.849))
 HUSKY = RoverSpec("husky", str(_XMLS / "rover_husky.xml"), 0.1651, 0.555, 1.0,
                   max_yaw_rate=2.0, track_factor=1.875, max_wheel_speed=9.0,
                   start_height=0.265, torque_scale=5.0, motor=MotorEffects(),
-                  vibration=ChassisVibration(),
+                  vibration=HUSKY_VIBRATION,
                   ground_probe=tuple((dx, y) for dx in (-0.42, 0.0, 0.42)
                                      for y in (-0.335, 0.0, 0.335)))
 ROVERS["husky"] = HUSKY
