@@ -47,8 +47,6 @@ EXAMPLES = (
     "--out runs/calibrate/husky",
     "terrain-env calibrate-sim --root data/borealtc --classes ICE,SNOW --trials 6 "
     "--seconds 3 --out runs/calibrate/small",
-    "terrain-env calibrate-sim --root data/borealtc --mapping=SNOW=packed_snow "
-    "--workers 2 --out runs/calibrate/packed",
     "terrain-env calibrate-sim --robot husky --root data/borealtc --vibration --trials 600 "
     "--seconds 8 --out runs/calibrate/husky-vibration",
 )
