@@ -60,10 +60,11 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
 
     multilabel: bool = False
     default_hop_s: float = 0.05
-    #: how ``novelty_score`` scores a window: "mahalanobis" (shared-covariance distance to the
-    #: nearest class on the window's vibration features: the feature models) or "max_softmax"
-    #: (1 - the top calibrated probability: the networks)
-    novelty_method: str = "mahalanobis"
+    #: how ``novelty_score`` scores a window unless ``fit(..., novelty=)`` says otherwise (one
+    #: of ``classifiers.novelty.NOVELTY_METHODS``): "class-gaussian" (per-class Gaussians on
+    #: spectral features of the window), "mahalanobis" (shared-covariance distance to the
+    #: nearest class on ``novelty_inputs``) or "max_softmax" (1 - the top calibrated probability)
+    novelty_method: str = "class-gaussian"
     #: label ``predict_open`` gives windows above the novelty threshold
     unknown_label: str = "unknown"
 
@@ -85,10 +86,11 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
     # -- public API ----------------------------------------------------------------------------
     def fit(self, X: np.ndarray, y: np.ndarray, calibration: str | None = None,
             groups: np.ndarray | None = None, holdout: float = 0.25,
-            novelty_fpr: float = 0.05, cv: int | None = None) -> WindowClassifier:
+            novelty_fpr: float = 0.05, cv: int | None = None,
+            novelty: str | None = None) -> WindowClassifier:
         """Fit on windows ``X`` [n, T, C] and labels ``y``.
 
-        ``calibration`` ("temperature", "temperature-floor", "isotonic" or None) and a
+        ``calibration`` ("temperature", "temperature-floor", "isotonic", "auto" or None) and a
         novelty threshold are fitted on a held-out part of the training windows: a
         ``holdout`` share of each class's
         ``groups`` (run ids; windows of one run stay together), or of its windows when a class
@@ -103,8 +105,15 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         every training window, and the model itself is then fitted on every window. It costs
         k + 1 fits and uses every run for calibration, where a held-out share of a few runs
         gives a noisy map (scikit-learn's ``CalibratedClassifierCV(ensemble=False)``).
+
+        ``novelty``: the ``novelty_score`` to fit (``classifiers.novelty.NOVELTY_METHODS``;
+        None: the class's ``novelty_method``), kept as ``novelty_method_``.
         """
         from classifiers import calibration as cal
+        from classifiers.novelty import check_novelty_method
+
+        self.novelty_method_ = check_novelty_method(self.novelty_method if novelty is None
+                                                    else novelty)
 
         if calibration is not None and calibration not in cal.CALIBRATIONS:
             raise ValueError(f"unknown calibration {calibration!r}; allowed: "
@@ -131,9 +140,11 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         else:
             t_held = np.searchsorted(self.classes_, y_all[held])
         p = self._predict_proba(self._check_X(X_all[held], fitting=False))
-        self._calibration_set = (p, t_held)  # for _recalibrate; not saved
+        g_held = None if groups is None else np.asarray(groups)[held]
+        self._calibration_set = (p, t_held, g_held)  # for _recalibrate; not saved
         if calibration is not None:
-            self._set_calibrator(cal.fit_calibrator(calibration, p, t_held, self.multilabel))
+            self._set_calibrator(cal.fit_calibrator(calibration, p, t_held, self.multilabel,
+                                                    g_held))
         else:
             self.calibration_ = None
         self._fit_novelty(X_all[train], y_all[train], X_all[held], novelty_fpr)
@@ -153,6 +164,7 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         for held in folds:
             train = np.setdiff1d(np.arange(len(y)), held)
             m = clone(self)
+            m.novelty_method_ = self.novelty_method_
             m._fit_plain(X[train], y[train])
             if not self.multilabel and len(m.classes_) != len(np.unique(y)):
                 raise ValueError(f"a cross-fitting fold lacks a class ({cv} folds); "
@@ -164,12 +176,13 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
             proba[held] = p
             g = m._novelty_features(X[train], y[train])
             if g is not None:
-                nov[held] = g.score(m.novelty_inputs(Xs))
+                nov[held] = g.score(m._novelty_inputs_for(self.novelty_method_, Xs))
         self._fit_plain(X, y)
         t = np.asarray(y, np.float64) if self.multilabel else np.searchsorted(self.classes_, y)
-        self._calibration_set = (proba, t)  # for _recalibrate; not saved
+        self._calibration_set = (proba, t, groups)  # for _recalibrate; not saved
         if calibration is not None:
-            self._set_calibrator(cal.fit_calibrator(calibration, proba, t, self.multilabel))
+            self._set_calibrator(cal.fit_calibrator(calibration, proba, t, self.multilabel,
+                                                    groups))
         else:
             self.calibration_ = None
         self._fit_novelty(X, y, None, fpr)
@@ -191,7 +204,8 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         if kind is None:
             self.calibration_ = None
         else:
-            self._set_calibrator(cal.fit_calibrator(kind, kept[0], kept[1], self.multilabel))
+            self._set_calibrator(cal.fit_calibrator(kind, kept[0], kept[1], self.multilabel,
+                                                    kept[2] if len(kept) > 2 else None))
         return self
 
     def calibrate(self, X: np.ndarray, y: np.ndarray, kind: str = "temperature"
@@ -265,11 +279,10 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
 
     def _fit_novelty(self, X_train: np.ndarray, y_train: np.ndarray, X_held: np.ndarray | None,
                      fpr: float) -> None:
-        from classifiers.novelty import threshold_at_fpr
+        from classifiers.novelty import NOVELTY_STATE_KEYS, threshold_at_fpr
 
-        if self.novelty_method not in ("mahalanobis", "max_softmax"):
-            raise ValueError(f"unknown novelty_method {self.novelty_method!r}; allowed: "
-                             "'mahalanobis', 'max_softmax'")
+        for key in {k for keys in NOVELTY_STATE_KEYS.values() for k in keys}:
+            self.__dict__.pop(f"novelty_{key}", None)  # none left from an earlier score
         self._novelty_model = g = self._novelty_features(X_train, y_train)
         if g is not None:
             for key, value in g.state().items():
@@ -280,15 +293,55 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         self.novelty_threshold_from_ = "training windows" if X_held is None else \
             "held-out windows"
 
-    def _novelty_features(self, X: np.ndarray, y: np.ndarray):
-        """The fitted feature-space novelty model (``mahalanobis``), or None (``max_softmax``
-        and multi-label methods score their outputs instead)."""
-        from classifiers.novelty import GaussianNovelty
+    def refit_novelty(self, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None = None,
+                      novelty: str | None = None, holdout: float = 0.25,
+                      novelty_fpr: float | None = None) -> WindowClassifier:
+        """Fit another ``novelty_score`` (``novelty``; None: the class default) for the fitted
+        classifier, without touching its weights or calibration: the novelty model on the
+        training windows ``X``, ``y`` and its threshold on a held-out ``holdout`` share of
+        the ``groups`` (the whole set without groups). It compares scores on one model."""
+        from classifiers.novelty import check_novelty_method
 
-        if self.novelty_method != "mahalanobis" or self.multilabel:
+        if not hasattr(self, "classes_"):
+            raise ValueError(f"{type(self).__name__} is not fitted: call fit(X, y) first")
+        self.novelty_method_ = check_novelty_method(self.novelty_method if novelty is None
+                                                    else novelty)
+        fpr = getattr(self, "novelty_fpr_", 0.05) if novelty_fpr is None else novelty_fpr
+        X, y = np.asarray(X), np.asarray(y)
+        if groups is None:
+            self._fit_novelty(X, y, None, fpr)
+            return self
+        train, held = _holdout_split(y, groups, holdout, self.multilabel,
+                                     getattr(self, "random_state", None))
+        self._fit_novelty(X[train], y[train], X[held], fpr)
+        return self
+
+    def _active_novelty(self) -> str:
+        """The fitted novelty method (a model saved before ``novelty_method_`` existed has the
+        shared-covariance one)."""
+        fitted = getattr(self, "novelty_method_", None)
+        if fitted is not None:
+            return str(fitted)
+        return "mahalanobis" if hasattr(self, "novelty_precision_") else self.novelty_method
+
+    def _novelty_features(self, X: np.ndarray, y: np.ndarray):
+        """The fitted feature-space novelty model, or None (``max_softmax`` and multi-label
+        methods score their outputs instead)."""
+        from classifiers.novelty import NOVELTY_MODELS
+
+        method = self._active_novelty()
+        if method not in NOVELTY_MODELS or self.multilabel:
             return None
         Xs = self._check_X(X, fitting=False)
-        return GaussianNovelty().fit(self.novelty_inputs(Xs), np.asarray(y))
+        return NOVELTY_MODELS[method]().fit(self._novelty_inputs_for(method, Xs),
+                                            np.asarray(y))
+
+    def _novelty_inputs_for(self, method: str, Xs: np.ndarray) -> np.ndarray:
+        """Feature vectors of ``method``: spectral features of the method's input channels for
+        ``class-gaussian``, the method's own ``novelty_inputs`` for ``mahalanobis``."""
+        from classifiers.novelty import spectral_features
+
+        return spectral_features(Xs) if method == "class-gaussian" else self.novelty_inputs(Xs)
 
     def _score_from_proba(self, p: np.ndarray) -> np.ndarray:
         from classifiers.novelty import max_softmax_score
@@ -310,20 +363,22 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         return window_features(Xs)
 
     def _novelty_model_loaded(self):
-        """The fitted ``GaussianNovelty`` (rebuilt from the saved arrays after a load)."""
-        from classifiers.novelty import GaussianNovelty
+        """The fitted feature-space novelty model (rebuilt from the saved arrays after a
+        load)."""
+        from classifiers.novelty import NOVELTY_MODELS, NOVELTY_STATE_KEYS
 
         g = getattr(self, "_novelty_model", None)
         if g is None:
-            g = self._novelty_model = GaussianNovelty.from_state(
-                {k: getattr(self, f"novelty_{k}") for k in
-                 ("mean_", "scale_", "centres_", "precision_")})
+            method = self._active_novelty()
+            g = self._novelty_model = NOVELTY_MODELS[method].from_state(
+                {k: getattr(self, f"novelty_{k}") for k in NOVELTY_STATE_KEYS[method]})
         return g
 
     def _novelty(self, Xs: np.ndarray) -> np.ndarray:
         """``novelty_score`` of windows already reduced to the method's inputs."""
         if hasattr(self, "novelty_centres_"):
-            return self._novelty_model_loaded().score(self.novelty_inputs(Xs))
+            return self._novelty_model_loaded().score(
+                self._novelty_inputs_for(self._active_novelty(), Xs))
         return self._score_from_proba(self.calibrated(self._predict_proba(Xs)))
 
     def predict_open(self, X: np.ndarray) -> np.ndarray:

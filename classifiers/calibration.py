@@ -14,6 +14,11 @@ on any classifier's probabilities, so every method calibrates the same way:
   ruled out, which a Bayes filter in the loop needs to recover from one bad window.
 * ``isotonic``: a monotone map per class (scikit-learn's ``IsotonicRegression``) of the
   one-vs-rest probability, rows renormalised; more flexible, needs more held-out windows.
+* ``auto``: whichever of no map (``identity``), ``temperature``, ``temperature-floor`` and
+  ``isotonic`` gives the lowest NLL on held-out runs of the calibration set itself
+  (:func:`choose_calibration`: each candidate fitted on some runs' outputs, scored on the
+  others'). A map that only fits the runs it was fitted on loses there, so a model that is
+  calibrated as it is keeps its probabilities.
 
 State is plain arrays and floats, so a calibrated model saves with ``classifiers.io`` as any
 other fitted attribute.
@@ -27,7 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-CALIBRATIONS = ("temperature", "temperature-floor", "isotonic")
+CALIBRATIONS = ("temperature", "temperature-floor", "isotonic", "auto")
+#: what ``auto`` chooses from (``identity``: no map)
+AUTO_CANDIDATES = ("identity", "temperature", "temperature-floor", "isotonic")
 _EPS = 1e-12
 
 
@@ -57,7 +64,8 @@ def _logit(p: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Calibrator:
-    """A fitted calibration map (``kind``: "temperature" or "isotonic")."""
+    """A fitted calibration map (``kind``: "temperature", "temperature-floor", "isotonic" or
+    "identity", the map ``auto`` picks when none helps)."""
 
     kind: str
     multilabel: bool = False
@@ -68,6 +76,8 @@ class Calibrator:
 
     def __call__(self, proba: np.ndarray) -> np.ndarray:
         p = np.asarray(proba, dtype=np.float64)
+        if self.kind == "identity":
+            return p
         if self.kind in ("temperature", "temperature-floor"):
             if self.multilabel:
                 return _sigmoid_t(_logit(p), self.temperature)
@@ -101,17 +111,18 @@ class Calibrator:
 
 
 def fit_calibrator(kind: str, proba: np.ndarray, y: np.ndarray,
-                   multilabel: bool = False) -> Calibrator:
+                   multilabel: bool = False, groups: np.ndarray | None = None) -> Calibrator:
     """Fit ``kind`` on held-out probabilities ``proba`` [n, K] and their truth ``y``
-    (class indices; multi-label: [n, K] 0/1 with NaN where masked)."""
+    (class indices; multi-label: [n, K] 0/1 with NaN where masked). ``groups`` (run ids of
+    the windows) are what ``auto`` holds out to choose by."""
     if kind not in CALIBRATIONS:
         raise ValueError(f"unknown calibration {kind!r}; allowed: {list(CALIBRATIONS)} or None")
     p = np.asarray(proba, dtype=np.float64)
     if p.ndim != 2 or len(p) < 2:
         raise ValueError(f"calibration needs at least 2 held-out windows [n, K], got {p.shape}")
     if multilabel:
-        if kind == "temperature-floor":
-            raise ValueError("temperature-floor is for class probabilities; a multi-label "
+        if kind in ("temperature-floor", "auto"):
+            raise ValueError(f"{kind} is for class probabilities; a multi-label "
                              "method takes 'temperature' or 'isotonic'")
         t = np.asarray(y, dtype=np.float64)
         if t.shape != p.shape:
@@ -119,6 +130,8 @@ def fit_calibrator(kind: str, proba: np.ndarray, y: np.ndarray,
                              f"got {t.shape}")
         return _fit_multilabel(kind, p, t)
     yi = _as_index(y, p.shape[1])
+    if kind == "auto":
+        return _fit_class_map(choose_calibration(p, yi, groups)[0], p, yi)
     if kind == "temperature":
         logp = np.log(np.clip(p, _EPS, None))
 
@@ -136,6 +149,50 @@ def fit_calibrator(kind: str, proba: np.ndarray, y: np.ndarray,
         xs.append(x_k)
         ys.append(y_k)
     return Calibrator("isotonic", iso_x=_pad(xs), iso_y=_pad(ys))
+
+
+def _fit_class_map(kind: str, p: np.ndarray, yi: np.ndarray) -> Calibrator:
+    """``kind`` of ``AUTO_CANDIDATES`` on class probabilities (``identity``: no map)."""
+    return Calibrator("identity") if kind == "identity" else fit_calibrator(kind, p, yi)
+
+
+def choose_calibration(proba: np.ndarray, y: np.ndarray, groups: np.ndarray | None = None,
+                       n_splits: int = 3, random_state: int = 0
+                       ) -> tuple[str, dict[str, float]]:
+    """The candidate of ``AUTO_CANDIDATES`` with the lowest NLL on held-out runs, and every
+    candidate's NLL: the windows' ``groups`` (runs) dealt into ``n_splits`` folds (shuffled
+    with ``random_state``), each candidate fitted on the other folds and scored on each fold,
+    pooled. Without groups, or with fewer than ``n_splits``, folds are contiguous stretches
+    (neighbouring windows overlap). Ties go to the earlier (simpler) candidate."""
+    p = np.asarray(proba, np.float64)
+    yi = _as_index(y, p.shape[1])
+    if isinstance(n_splits, bool) or not isinstance(n_splits, int | np.integer) or n_splits < 2:
+        raise ValueError(f"n_splits must be an integer >= 2, got {n_splits!r}")
+    n = len(yi)
+    if groups is not None and len(np.unique(groups)) >= n_splits:
+        groups = np.asarray(groups)
+        if len(groups) != n:
+            raise ValueError(f"groups has {len(groups)} entries for {n} windows")
+        units = np.random.default_rng(random_state).permutation(np.unique(groups))
+        fold_of = dict(zip(units.tolist(), (np.arange(len(units)) % n_splits).tolist(),
+                           strict=True))
+        fold = np.array([fold_of[u] for u in groups.tolist()])
+    else:
+        fold = np.arange(n) * n_splits // max(n, 1)
+    if n < 2 * n_splits:
+        raise ValueError(f"choosing a calibration needs at least {2 * n_splits} windows, got {n}")
+    nll = {}
+    for kind in AUTO_CANDIDATES:
+        logs = np.empty(n)
+        for f in range(n_splits):
+            held, fit = fold == f, fold != f
+            if not held.any() or fit.sum() < 2:
+                continue
+            q = _fit_class_map(kind, p[fit], yi[fit])(p[held])
+            logs[held] = np.log(np.clip(q[np.arange(held.sum()), yi[held]], _EPS, None))
+        nll[kind] = -float(np.mean(logs))
+    best = min(AUTO_CANDIDATES, key=lambda k: (nll[k], AUTO_CANDIDATES.index(k)))
+    return best, nll
 
 
 def _fit_floor(p: np.ndarray, yi: np.ndarray) -> Calibrator:

@@ -1,22 +1,51 @@
 """Novelty: how unlike every training class a window is, and the threshold that calls it
 "unknown" at a stated false-alarm rate.
 
-Two scores, by what suits the model:
+Scores (``NOVELTY_METHODS``; a classifier takes one with ``fit(..., novelty=NAME)``):
 
-* :class:`GaussianNovelty` for feature models: class-conditional Gaussians with one shared,
-  shrunk (Ledoit-Wolf) covariance on standardised feature vectors; the score is the smallest
-  Mahalanobis distance to a class mean. A window from ground the robot never drove on lies
-  far from every class even when the classifier's softmax is confident.
-* :func:`max_softmax_score` for networks: ``1 - max p`` (Hendrycks & Gimpel 2017).
+* ``class-gaussian`` (:class:`ClassGaussianNovelty`, the default): one Gaussian per class, each
+  with its own shrunk (Ledoit-Wolf) covariance, on :func:`spectral_features` of the window
+  (log spread and log band power, no channel means). The score is the smallest negative log
+  density over the classes. On BorealTC the spread of a class across runs differs from class
+  to class (flooring runs lie close together, ice runs far apart), which one shared covariance
+  cannot express; channel means (tilt, turning rate) follow the route, not the ground.
+* ``mahalanobis`` (:class:`GaussianNovelty`): one shared covariance on the method's own
+  ``novelty_inputs``; the score is the smallest Mahalanobis distance to a class mean.
+* ``max_softmax`` (:func:`max_softmax_score`): ``1 - max p`` of the calibrated output
+  (Hendrycks & Gimpel 2017).
 
 :func:`threshold_at_fpr` picks the threshold on held-out windows of known classes, so that a
 fraction ``fpr`` of known ground is called unknown; :func:`auroc` and :func:`fpr_at_tpr` are the
-open-set metrics.
+open-set metrics; :func:`running_mean` averages a score over the last windows of each run (the
+evidence a filter in the loop accumulates).
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+#: scores a window classifier can fit (``WindowClassifier.fit(..., novelty=)``)
+NOVELTY_METHODS = ("class-gaussian", "mahalanobis", "max_softmax")
+
+
+def check_novelty_method(name: str) -> str:
+    """``name`` if it is one of ``NOVELTY_METHODS``, else a ValueError naming the allowed ones."""
+    if not isinstance(name, str) or name not in NOVELTY_METHODS:
+        raise ValueError(f"unknown novelty method {name!r}; allowed: {list(NOVELTY_METHODS)}")
+    return name
+
+
+def _standardise(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    std = F.std(axis=0)
+    return F.mean(axis=0), np.where(std > 1e-12, std, 1.0)
+
+
+def _check_fit_input(features: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    F, y = np.asarray(features, np.float64), np.asarray(y)
+    if F.ndim != 2 or len(F) != len(y) or len(F) < 2:
+        raise ValueError(f"features must be [n >= 2, d] with one label each, got {F.shape} "
+                         f"and {y.shape}")
+    return F, y
 
 
 class GaussianNovelty:
@@ -25,13 +54,8 @@ class GaussianNovelty:
     def fit(self, features: np.ndarray, y: np.ndarray) -> GaussianNovelty:
         from sklearn.covariance import LedoitWolf
 
-        F = np.asarray(features, np.float64)
-        y = np.asarray(y)
-        if F.ndim != 2 or len(F) != len(y) or len(F) < 2:
-            raise ValueError(f"features must be [n >= 2, d] with one label each, got {F.shape} "
-                             f"and {y.shape}")
-        self.mean_ = F.mean(axis=0)
-        self.scale_ = np.where(F.std(axis=0) > 1e-12, F.std(axis=0), 1.0)
+        F, y = _check_fit_input(features, y)
+        self.mean_, self.scale_ = _standardise(F)
         Z = (F - self.mean_) / self.scale_
         classes = np.unique(y)
         self.centres_ = np.stack([Z[y == c].mean(axis=0) for c in classes])
@@ -59,6 +83,105 @@ class GaussianNovelty:
         for k, v in state.items():
             setattr(g, k, np.asarray(v, np.float64))
         return g
+
+
+class ClassGaussianNovelty:
+    """Smallest negative log density over per-class Gaussians, each with its own shrunk
+    (Ledoit-Wolf) covariance: ``min_c (z - m_c)' P_c (z - m_c) + log det S_c``.
+
+    A class whose runs differ a lot gets a wide Gaussian, so its new runs are not called
+    novel, while a tight class (one floor, one speed) still rejects what lies off it. A class
+    with fewer than 2 windows cannot have a covariance: a ValueError.
+    """
+
+    def fit(self, features: np.ndarray, y: np.ndarray) -> ClassGaussianNovelty:
+        from sklearn.covariance import LedoitWolf
+
+        F, y = _check_fit_input(features, y)
+        self.mean_, self.scale_ = _standardise(F)
+        Z = (F - self.mean_) / self.scale_
+        centres, whiten, logdet = [], [], []
+        for c in np.unique(y):
+            Zc = Z[y == c]
+            if len(Zc) < 2:
+                raise ValueError(f"class {str(c)!r} has {len(Zc)} window(s); a class covariance "
+                                 "needs at least 2")
+            lw = LedoitWolf().fit(Zc)
+            centres.append(lw.location_)
+            whiten.append(np.linalg.cholesky(lw.precision_))
+            logdet.append(np.linalg.slogdet(lw.covariance_)[1])
+        self.centres_, self.whiten_ = np.stack(centres), np.stack(whiten)
+        self.logdet_ = np.asarray(logdet, np.float64)
+        return self
+
+    def class_scores(self, features: np.ndarray) -> np.ndarray:
+        """``[n, n_classes]``: each class's squared Mahalanobis distance plus its log det."""
+        Z = (np.asarray(features, np.float64) - self.mean_) / self.scale_
+        return np.stack([(((Z - m) @ L) ** 2).sum(axis=1) + ld for m, L, ld in
+                         zip(self.centres_, self.whiten_, self.logdet_, strict=True)], axis=1)
+
+    def score(self, features: np.ndarray) -> np.ndarray:
+        return self.class_scores(features).min(axis=1)
+
+    def state(self) -> dict[str, np.ndarray]:
+        return {k: getattr(self, k) for k in ("mean_", "scale_", "centres_", "whiten_",
+                                              "logdet_")}
+
+    @classmethod
+    def from_state(cls, state: dict[str, np.ndarray]) -> ClassGaussianNovelty:
+        g = cls()
+        for k, v in state.items():
+            setattr(g, k, np.asarray(v, np.float64))
+        return g
+
+
+#: the fitted feature-space model of each novelty method that has one, and its state keys
+NOVELTY_MODELS: dict[str, type] = {"class-gaussian": ClassGaussianNovelty,
+                                   "mahalanobis": GaussianNovelty}
+NOVELTY_STATE_KEYS: dict[str, tuple[str, ...]] = {
+    "class-gaussian": ("mean_", "scale_", "centres_", "whiten_", "logdet_"),
+    "mahalanobis": ("mean_", "scale_", "centres_", "precision_")}
+
+
+def spectral_features(X: np.ndarray, n_bands: int = 8) -> np.ndarray:
+    """Per channel of windows ``[n, T, C]``: log standard deviation, log RMS of the first
+    difference and log power in ``n_bands`` log-spaced frequency bands (``[n, C (2 +
+    n_bands)]``; fewer bands for short windows, whose lowest edges round to the same FFT bin).
+    No channel means: they follow slope and steering, which change from run to
+    run on one ground; logs make the spread of a class comparable across speeds."""
+    X = np.asarray(X, np.float64)
+    if X.ndim != 3 or X.shape[1] < 4:
+        raise ValueError(f"windows must be [n, T >= 4, C], got {X.shape}")
+    centred = X - X.mean(axis=1, keepdims=True)
+    spec = np.abs(np.fft.rfft(centred, axis=1)) ** 2
+    n = spec.shape[1]
+    edges = np.unique(np.round(np.geomspace(1, n, n_bands + 1)).astype(int))
+    power = [np.log(spec[:, a:b, :].mean(axis=1) + 1e-12)
+             for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
+    rms_diff = np.sqrt(np.mean(np.diff(X, axis=1) ** 2, axis=1))
+    return np.concatenate([np.log(X.std(axis=1) + 1e-9), np.log(rms_diff + 1e-9),
+                           np.stack(power, axis=1).reshape(len(X), -1)], axis=1)
+
+
+def running_mean(scores: np.ndarray, groups: np.ndarray, n: int) -> np.ndarray:
+    """Causal mean of each window's score and the ``n - 1`` windows before it in the same run
+    (``groups``: run ids; windows of a run in time order). What a filter that accumulates
+    evidence over ``n`` hops sees; ``n = 1`` returns the scores."""
+    s, g = np.asarray(scores, np.float64), np.asarray(groups)
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+        raise ValueError(f"n must be an integer >= 1 (windows), got {n!r}")
+    if len(g) != len(s):
+        raise ValueError(f"groups has {len(g)} entries for {len(s)} scores")
+    out = s.copy()
+    if n == 1:
+        return out
+    for r in dict.fromkeys(g.tolist()):
+        i = np.flatnonzero(g == r)
+        c = np.concatenate([[0.0], np.cumsum(s[i])])
+        k = np.arange(1, len(i) + 1)
+        lo = np.maximum(0, k - n)
+        out[i] = (c[k] - c[lo]) / (k - lo)
+    return out
 
 
 def window_features(X: np.ndarray, n_bands: int = 4) -> np.ndarray:

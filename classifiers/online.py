@@ -265,7 +265,8 @@ class OnlineClassifier:
         m = self.n_known
         buf = idx = None
         streamed_novelty = self.novelty and self._extractor is not None and \
-            hasattr(self.clf, "novelty_from_streaming") and hasattr(self.clf, "novelty_centres_")
+            hasattr(self.clf, "novelty_from_streaming") and hasattr(self.clf, "novelty_centres_") \
+            and self.clf._active_novelty() == "mahalanobis"  # the streamed features are its own
         if self._extractor is None or (self.novelty and not streamed_novelty):
             buf = np.concatenate([self._tail, x])  # the last window - 1 samples, then the new
             start0 = self._n - len(self._tail)  # global index of buf[0]

@@ -6,7 +6,8 @@ runs that cross terrains are cut into windows on one terrain and folded by run).
   before and after calibration (fitted on held-out training runs, never on the test fold).
 * :func:`open_set`: leave one class out: train without it, then score how well
   ``novelty_score`` tells its test windows from the known classes' test windows (AUROC, FPR at
-  95 % TPR), for every held-out class.
+  95 % TPR), for every held-out class, per window and, with ``horizon_s``, averaged over the
+  last ``horizon_s`` seconds of each run (``classifiers.novelty.running_mean``).
 
 ``terrain-env evaluate --open-set`` / ``--calibration KIND`` prints them
 (:func:`format_open_set`, :func:`format_calibration`);
@@ -29,7 +30,7 @@ import classifiers
 from classifiers import borealtc
 from classifiers.calibration import calibration_metrics
 from classifiers.data import Dataset, group_kfold, load_dataset, make_windows
-from classifiers.novelty import auroc, fpr_at_tpr
+from classifiers.novelty import auroc, check_novelty_method, fpr_at_tpr, running_mean
 
 FAST_METHODS = ("svm-fft", "rf-tdf", "sarcevic2023", "bai2019")
 
@@ -131,6 +132,7 @@ def calibration_eval(data: Dataset | str | os.PathLike, methods: Sequence[str] =
         kw = {**_params(name), **(params or {}).get(name, {})}
         per_fold: dict = {k: [] for k in [None, *kinds]}
         pooled: dict = {k: [] for k in [None, *kinds]}
+        chosen: dict = {k: [] for k in kinds}  # the map each fold's fit ended with
         truth = []
         for Xtr, ytr, Xte, yte, gtr, _ in splits:
             clf = classifiers.make(name, sample_rate_hz=data.sample_rate_hz,
@@ -140,6 +142,8 @@ def calibration_eval(data: Dataset | str | os.PathLike, methods: Sequence[str] =
             truth.append(idx)
             for kind in [None, *kinds]:
                 p = clf._recalibrate(kind).predict_proba(Xte)
+                if kind is not None:
+                    chosen[kind].append(clf.calibration_)
                 m = calibration_metrics(p, idx, n_bins=15)
                 m["accuracy"] = float(np.mean(p.argmax(1) == idx))
                 per_fold[kind].append(m)
@@ -147,7 +151,8 @@ def calibration_eval(data: Dataset | str | os.PathLike, methods: Sequence[str] =
         y_all = np.concatenate(truth)
         raw_pool = calibration_metrics(np.concatenate(pooled[None]), y_all, n_bins=15)
         for kind in kinds:
-            row = {"method": name, "calibration": kind, "cv": cv, "folds": len(splits)}
+            row = {"method": name, "calibration": kind, "cv": cv, "folds": len(splits),
+                   "chosen": chosen[kind]}
             cal_pool = calibration_metrics(np.concatenate(pooled[kind]), y_all, n_bins=15)
             for key in ("accuracy", "ece", "brier", "nll"):
                 row[f"{key}_raw"] = float(np.mean([m[key] for m in per_fold[None]]))
@@ -163,15 +168,34 @@ def open_set(data: Dataset | str | os.PathLike, methods: Sequence[str] = FAST_ME
              n_splits: int = 5, max_folds: int | None = None, random_state: int = 0,
              fold_seed: int = 21, params: dict[str, dict] | None = None,
              window_s: float = borealtc.PAPER_WINDOW_S,
-             hop_s: float = borealtc.PAPER_HOP_S) -> list[dict]:
+             hop_s: float = borealtc.PAPER_HOP_S,
+             novelty: str | Sequence[str] | None = None,
+             horizon_s: float | None = None) -> list[dict]:
     """Leave-one-class-out: one row per (method, held-out class) with the AUROC and the FPR at
     95 % TPR of ``novelty_score``, over run-held-out folds (the held-out class's test windows
     against the known classes' test windows).
+
+    ``novelty``: the score(s) every method fits (``classifiers.novelty.NOVELTY_METHODS``, one
+    name or a list: one row each, from the same fitted classifier; None: each method's
+    default). ``horizon_s``: also the AUROC and FPR of the score averaged over
+    the windows of the last ``horizon_s`` seconds of each test run (``auroc_horizon``,
+    ``fpr_at_95tpr_horizon``), the evidence a filter accumulates before it decides.
 
     Needs at least 3 classes (2 known ones to train on). A fold whose test runs lack the
     held-out class or every known class does not count for that class (``row["folds"]``);
     a class with no such fold is a ValueError, raised before any fit.
     """
+    scores = [None] if novelty is None else \
+        [check_novelty_method(n) for n in ([novelty] if isinstance(novelty, str) else novelty)]
+    if not scores:
+        raise ValueError("novelty must be None, a name or a non-empty list of names")
+    n_avg = 1
+    if horizon_s is not None:
+        if isinstance(horizon_s, bool) or not (isinstance(horizon_s, numbers.Real) and
+                                               math.isfinite(horizon_s) and horizon_s >= hop_s):
+            raise ValueError(f"horizon_s must be None or at least one hop ({hop_s:g} s), got "
+                             f"{horizon_s!r}")
+        n_avg = int(round(horizon_s / hop_s))
     data = _data(data)
     splits = _splits(data, n_splits, fold_seed, max_folds, window_s, hop_s)
     classes = _window_classes(data, splits)
@@ -191,53 +215,81 @@ def open_set(data: Dataset | str | os.PathLike, methods: Sequence[str] = FAST_ME
     for name in methods:
         kw = {**_params(name), **(params or {}).get(name, {})}
         for novel in classes:
-            aucs, fprs = [], []
-            for Xtr, ytr, Xte, yte, gtr, _ in usable[novel]:
+            got: dict = {}  # novelty method -> [(auroc, fpr, auroc over horizon, fpr), ...]
+            for Xtr, ytr, Xte, yte, gtr, gte in usable[novel]:
                 keep = ytr != novel
                 clf = classifiers.make(name, sample_rate_hz=data.sample_rate_hz,
                                        channels=data.channels, random_state=random_state, **kw)
-                clf.fit(Xtr[keep], ytr[keep], groups=gtr[keep])
-                s = clf.novelty_score(Xte)
-                known, new = s[yte != novel], s[yte == novel]
-                aucs.append(auroc(known, new))
-                fprs.append(fpr_at_tpr(known, new, 0.95))
-            rows.append({"method": name, "held_out": str(novel), "folds": len(aucs),
-                         "auroc": float(np.mean(aucs)), "fpr_at_95tpr": float(np.mean(fprs)),
-                         "novelty_method": clf.novelty_method})
+                clf.fit(Xtr[keep], ytr[keep], groups=gtr[keep], novelty=scores[0])
+                for k, method in enumerate(scores):
+                    if k:  # the same classifier, another score
+                        clf.refit_novelty(Xtr[keep], ytr[keep], groups=gtr[keep],
+                                          novelty=method)
+                    s = clf.novelty_score(Xte)
+                    new = yte == novel
+                    m = [auroc(s[~new], s[new]), fpr_at_tpr(s[~new], s[new], 0.95)]
+                    if horizon_s is not None:
+                        sh = running_mean(s, gte, n_avg)
+                        m += [auroc(sh[~new], sh[new]), fpr_at_tpr(sh[~new], sh[new], 0.95)]
+                    got.setdefault(clf.novelty_method_, []).append(m)
+            for method, per_fold in got.items():
+                mean = np.mean(per_fold, axis=0)
+                row = {"method": name, "held_out": str(novel), "folds": len(per_fold),
+                       "auroc": float(mean[0]), "fpr_at_95tpr": float(mean[1]),
+                       "novelty_method": method}
+                if horizon_s is not None:
+                    row.update(horizon_s=float(horizon_s), auroc_horizon=float(mean[2]),
+                               fpr_at_95tpr_horizon=float(mean[3]))
+                rows.append(row)
     return rows
 
 
 def open_set_means(rows: list[dict]) -> list[dict]:
-    """Per method, the mean over held-out classes of :func:`open_set`'s AUROC and FPR."""
+    """Per method and novelty score, the mean over held-out classes of :func:`open_set`'s
+    AUROC and FPR."""
     out = []
-    for method in dict.fromkeys(r["method"] for r in rows):
-        mine = [r for r in rows if r["method"] == method]
-        out.append({"method": method, "classes": len(mine),
-                    "auroc": float(np.mean([r["auroc"] for r in mine])),
-                    "fpr_at_95tpr": float(np.mean([r["fpr_at_95tpr"] for r in mine]))})
+    for method, score in dict.fromkeys((r["method"], r["novelty_method"]) for r in rows):
+        mine = [r for r in rows if r["method"] == method and r["novelty_method"] == score]
+        keys = ["auroc", "fpr_at_95tpr"] + (["auroc_horizon", "fpr_at_95tpr_horizon"]
+                                            if all("auroc_horizon" in r for r in mine) else [])
+        out.append({"method": method, "novelty_method": score, "classes": len(mine),
+                    **{k: float(np.mean([r[k] for r in mine])) for k in keys}})
     return out
 
 
 def format_open_set(rows: list[dict]) -> str:
-    """Markdown table of :func:`open_set` rows, each method's rows followed by their mean."""
-    lines = ["| method | held out | folds | AUROC | FPR at 95 % TPR | novelty score |",
-             "| --- | --- | --- | --- | --- | --- |"]
-    means = {m["method"]: m for m in open_set_means(rows)}
-    for method, mean in means.items():
-        for r in (r for r in rows if r["method"] == method):
-            lines.append(f"| {method} | {r['held_out']} | {r['folds']} | {r['auroc']:.3f} | "
-                         f"{r['fpr_at_95tpr']:.3f} | {r['novelty_method']} |")
-        lines.append(f"| {method} | *mean of {mean['classes']}* | | {mean['auroc']:.3f} | "
-                     f"{mean['fpr_at_95tpr']:.3f} | |")
+    """Markdown table of :func:`open_set` rows, each method's rows followed by their mean (with
+    the ``horizon_s`` columns when every row has them)."""
+    horizon = bool(rows) and all("auroc_horizon" in r for r in rows)
+    extra = f" AUROC, {rows[0]['horizon_s']:g} s mean | FPR, {rows[0]['horizon_s']:g} s mean |" \
+        if horizon else ""
+    lines = ["| method | held out | folds | AUROC | FPR at 95 % TPR |" + extra +
+             " novelty score |", "| --- " * (6 + 2 * horizon) + "|"]
+
+    def cells(r: dict) -> str:
+        out = f"{r['auroc']:.3f} | {r['fpr_at_95tpr']:.3f} |"
+        if horizon:
+            out += f" {r['auroc_horizon']:.3f} | {r['fpr_at_95tpr_horizon']:.3f} |"
+        return out
+
+    for mean in open_set_means(rows):
+        method, score = mean["method"], mean["novelty_method"]
+        for r in (r for r in rows if r["method"] == method and r["novelty_method"] == score):
+            lines.append(f"| {method} | {r['held_out']} | {r['folds']} | {cells(r)} "
+                         f"{score} |")
+        lines.append(f"| {method} | *mean of {mean['classes']}* | | {cells(mean)} {score} |")
     return "\n".join(lines)
 
 
 def format_calibration(rows: list[dict]) -> str:
-    """Markdown table of :func:`calibration_eval` rows: each metric before -> after."""
+    """Markdown table of :func:`calibration_eval` rows: each metric before -> after (``auto``:
+    with the map each fold chose)."""
     lines = ["| method | calibration | folds | accuracy | ECE (15 bins) | ECE, pooled folds | "
              "Brier | NLL |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         how = r["calibration"] + (f" ({r['cv']}-fold cross-fit)" if r.get("cv") else "")
+        if r["calibration"] == "auto" and r.get("chosen"):
+            how += ": " + ", ".join(r["chosen"])
         cells = [f"{r[f'{k}_raw']:.3f} -> {r[f'{k}_calibrated']:.3f}"
                  for k in ("accuracy", "ece")]
         if "ece_raw_pooled" in r:

@@ -74,7 +74,7 @@ def test_cross_fitted_calibration_uses_every_window(method: str) -> None:
     from classifiers.calibration import negative_log_likelihood
 
     X, y, g = _toy(seed=1)
-    Xt, yt, _ = _toy(n_per=30, seed=2)
+    Xt, yt, _ = _toy(n_per=60, seed=2)  # enough windows to see a 5 % false-alarm rate
     folds = _cv_folds(y, g, 3, False, 0)
     assert sorted(np.concatenate(folds).tolist()) == list(range(len(y)))
     for held in folds:  # whole runs held, and every class keeps runs to train on

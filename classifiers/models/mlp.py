@@ -238,5 +238,9 @@ class Sarcevic2023Classifier(WindowClassifier):
         return self.extract(Xs)
 
     def novelty_from_streaming(self, feats: np.ndarray) -> np.ndarray:
-        """Output ``[m, C, 9]`` of :class:`StreamingTDF` -> ``novelty_score`` ``[m]``."""
+        """Output ``[m, C, 9]`` of :class:`StreamingTDF` -> ``novelty_score`` ``[m]`` (the
+        ``mahalanobis`` novelty, which scores the model's own features)."""
+        if self._active_novelty() != "mahalanobis":
+            raise ValueError(f"novelty_from_streaming scores the 'mahalanobis' novelty; this "
+                             f"model was fitted with {self._active_novelty()!r}")
         return self._novelty_model_loaded().score(self._assemble(feats, None))

@@ -38,15 +38,17 @@ skipped with a warning.
 --dataset borealtc or on an HDF5 dataset (no --model: they fit the --methods), over
 run-held-out folds (BorealTC: IMU only): --open-set leaves each class out in turn (at least 3
 classes), trains without it and scores how well novelty_score tells its test windows from the
-known classes' (AUROC, FPR at 95 % TPR; one row per method and held-out class, then the
-method's mean); --calibration KIND [KIND ...] prints ECE (15 bins), Brier and NLL before and after
-calibrating with each KIND on held-out training runs (--cv K: cross-fitted on K folds of them),
-per fold and over the pooled test windows of every fold.
+known classes' (AUROC, FPR at 95 % TPR; one row per method, novelty score and held-out class,
+then their mean; --novelty picks the scores, --novelty-horizon S adds the score averaged over
+the last S seconds of each run); --calibration KIND [KIND ...] prints ECE (15 bins), Brier and
+NLL before and after calibrating with each KIND on held-out training runs (--cv K: cross-fitted
+on K folds of them), per fold and over the pooled test windows of every fold.
 Both options together print both tables."""
 
 DATASET_PROTOCOLS = ("run", "block")  # classifiers.borealtc.PROTOCOLS (no heavy import here)
 CHANNEL_SETS = ("imu", "imu+motor")  # classifiers.evaluate.CHANNEL_SETS
-CALIBRATIONS = ("temperature", "temperature-floor", "isotonic")  # classifiers.calibration
+CALIBRATIONS = ("temperature", "temperature-floor", "isotonic", "auto")  # classifiers.calibration
+NOVELTY_METHODS = ("class-gaussian", "mahalanobis", "max_softmax")  # classifiers.novelty
 UNCERTAINTY_METHODS = ("svm-fft", "rf-tdf", "sarcevic2023", "bai2019")  # uncertainty.FAST_METHODS
 FOLD_SEED = 21  # the seed of the folds (the BorealTC paper's)
 #: default window (s) of the fitted methods on an HDF5 dataset (as ``terrain-env train``)
@@ -115,6 +117,14 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     u.add_argument("--open-set", action="store_true",
                    help="leave one class out: AUROC and FPR at 95 %% TPR of novelty_score per "
                         "method and held-out class (needs 3 or more classes)")
+    u.add_argument("--novelty", nargs="+", choices=NOVELTY_METHODS, default=None,
+                   metavar="SCORE",
+                   help=f"with --open-set: the novelty scores to compare, each fitted on the "
+                        f"same classifiers ({', '.join(NOVELTY_METHODS)}; default: each "
+                        f"method's own, class-gaussian for the window classifiers)")
+    u.add_argument("--novelty-horizon", type=float_upto(600.0), default=None, metavar="S",
+                   help="with --open-set: also AUROC and FPR of the score averaged over the "
+                        "last S seconds of each test run (what a filter accumulates)")
     u.add_argument("--calibration", nargs="+", choices=CALIBRATIONS, default=None,
                    metavar="KIND",
                    help=f"ECE (15 bins), Brier and NLL before and after these calibrations "
@@ -125,6 +135,10 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
 
 
 def run(args: argparse.Namespace) -> Outcome:
+    for flag, value in (("--novelty", args.novelty), ("--novelty-horizon", args.novelty_horizon)):
+        if value is not None and not args.open_set:
+            raise ValueError(f"{flag} sets the open-set protocol's score: give --open-set "
+                             f"with it")
     if args.cv is not None and args.calibration is None:
         raise ValueError(f"--cv {args.cv} cross-fits the calibration map: give --calibration "
                          f"{'|'.join(CALIBRATIONS)} with it")
@@ -289,9 +303,11 @@ def _run_uncertainty(args: argparse.Namespace) -> Outcome:
     report: dict = {"dataset": args.root if borealtc_root else args.dataset,
                     "classes": present, "methods": methods, "params": params,
                     "window_s": window_s, "hop_s": hop_s, "folds": args.folds,
-                    "max_folds": args.max_folds, "seed": args.seed, "fold_seed": FOLD_SEED}
+                    "max_folds": args.max_folds, "seed": args.seed, "fold_seed": FOLD_SEED,
+                    "novelty": args.novelty, "novelty_horizon_s": args.novelty_horizon}
     if args.open_set:
-        rows = uncertainty.open_set(data, methods, **kw)
+        rows = uncertainty.open_set(data, methods, novelty=args.novelty,
+                                    horizon_s=args.novelty_horizon, **kw)
         report.update(open_set=rows, open_set_mean=uncertainty.open_set_means(rows))
         print(f"open set (leave one class out; novelty_score of the held-out class's test "
               f"windows against the known classes'):\n{uncertainty.format_open_set(rows)}")
