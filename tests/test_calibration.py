@@ -144,3 +144,38 @@ def test_switch_probability_and_replay() -> None:
     f = filters.BayesFilter(3, s)
     online = [f.update(p).copy() for p in probas]
     np.testing.assert_array_equal(filters.replay(filters.BayesFilter(3, s), probas), online)
+
+
+def test_auto_keeps_a_calibrated_model_and_maps_an_overconfident_one() -> None:
+    rng = np.random.default_rng(4)
+    n, k = 3000, 4
+    y = rng.integers(0, k, n)
+    groups = np.repeat(np.arange(30), n // 30)
+    logits = 2.0 * np.eye(k)[y] + rng.standard_normal((n, k))
+    calibrated = np.exp(logits) / np.exp(logits).sum(axis=1, keepdims=True)
+    # truth drawn from the probabilities themselves: calibrated by construction
+    y_cal = np.array([rng.choice(k, p=row) for row in calibrated])
+    kind, nll = cal.choose_calibration(calibrated, y_cal, groups)
+    assert kind == "identity" and set(nll) == set(cal.AUTO_CANDIDATES)
+    c = cal.fit_calibrator("auto", calibrated, y_cal, groups=groups)
+    np.testing.assert_array_equal(c(calibrated), calibrated)
+    p, y_over = _overconfident()
+    c = cal.fit_calibrator("auto", p[:2000], y_over[:2000], groups=np.arange(2000) // 50)
+    assert c.kind in ("temperature", "temperature-floor", "isotonic")
+    assert cal.negative_log_likelihood(c(p[2000:]), y_over[2000:]) < \
+        cal.negative_log_likelihood(p[2000:], y_over[2000:]) - 0.2
+    back = cal.Calibrator.from_state(c.state())
+    np.testing.assert_array_equal(back(p), c(p))
+
+
+def test_auto_and_its_chooser_reject_bad_input_by_name() -> None:
+    p, y = _overconfident(n=200)
+    with pytest.raises(ValueError, match="auto is for class probabilities"):
+        cal.fit_calibrator("auto", p[:, :2], np.zeros((200, 2)), multilabel=True)
+    with pytest.raises(ValueError, match=r"unknown calibration 'platt'; allowed: \['temperature', "
+                                         r"'temperature-floor', 'isotonic', 'auto'\]"):
+        cal.fit_calibrator("platt", p, y)
+    with pytest.raises(ValueError, match="n_splits must be an integer >= 2, got 1"):
+        cal.choose_calibration(p, y, n_splits=1)
+    with pytest.raises(ValueError, match="groups has 3 entries for 200 windows"):
+        cal.choose_calibration(p, y, groups=np.array([0, 1, 2]))
