@@ -184,6 +184,14 @@ BAD = [
     (["--dataset", "D.h5", "--open-set", "--folds", "1"], "argument --folds: expected a whole"),
     (["--dataset", "D.h5", "--calibration", "platt"], "argument --calibration: invalid choice"),
     (["--dataset", "D.h5", "--calibration", "isotonic", "--cv", "101"], "argument --cv"),
+    (["--dataset", "D.h5", "--novelty", "mahalanobis"],
+     "--novelty sets the open-set protocol's score: give --open-set with it"),
+    (["--dataset", "D.h5", "--calibration", "auto", "--novelty-horizon", "5"],
+     "--novelty-horizon sets the open-set protocol's score: give --open-set with it"),
+    (["--dataset", "D.h5", "--open-set", "--novelty", "energy"],
+     "argument --novelty: invalid choice: 'energy'"),
+    (["--dataset", "D.h5", "--open-set", "--novelty-horizon", "0"],
+     "argument --novelty-horizon"),
 ]
 
 
@@ -204,7 +212,7 @@ def test_bad_input_is_one_clear_error(argv: list[str], match: str, tmp_path, cap
 
 def test_the_protocols_check_their_arguments_and_are_named_in_evaluate(tmp_path) -> None:
     import classifiers.evaluate as ev
-    from classifiers import calibration, uncertainty
+    from classifiers import calibration, novelty, uncertainty
     from classifiers.data import load_dataset
     from terrain_env.cli import evaluate as cli
 
@@ -212,6 +220,7 @@ def test_the_protocols_check_their_arguments_and_are_named_in_evaluate(tmp_path)
     assert ev.calibration_eval is uncertainty.calibration_eval
     assert cli.UNCERTAINTY_METHODS == uncertainty.FAST_METHODS
     assert cli.CALIBRATIONS == calibration.CALIBRATIONS
+    assert cli.NOVELTY_METHODS == novelty.NOVELTY_METHODS
     data = load_dataset(write_h5(tmp_path / "d.h5"))
     two = load_dataset(write_h5(tmp_path / "d2.h5"))
     two.runs = [{**r, "terrain": np.minimum(r["terrain"], 1)} for r in two.runs]
@@ -223,8 +232,12 @@ def test_the_protocols_check_their_arguments_and_are_named_in_evaluate(tmp_path)
     with pytest.raises(ValueError, match="hop_s must be at least one sample"):
         uncertainty.calibration_eval(data, ["rf-tdf"], n_splits=2, hop_s=0.0)
     if "cv" in inspect.signature(ev.classifiers.WindowClassifier.fit).parameters:
-        rows = uncertainty.calibration_eval(data, ["rf-tdf"], "isotonic", n_splits=2,
-                                            max_folds=1, cv=2, window_s=0.25, hop_s=0.25,
-                                            params={"rf-tdf": {"n_estimators": 5}})
+        rows = uncertainty.calibration_eval(data, ["rf-tdf"], ["isotonic", "auto"],
+                                            n_splits=2, max_folds=1, cv=2, window_s=0.25,
+                                            hop_s=0.25, params={"rf-tdf": {"n_estimators": 5}})
         assert rows[0]["cv"] == 2 and rows[0]["folds"] == 1
         assert 0 <= rows[0]["ece_calibrated"] <= 1
+        assert rows[0]["chosen"] == ["isotonic"]
+        assert len(rows[1]["chosen"]) == 1 and rows[1]["chosen"][0] in \
+            calibration.AUTO_CANDIDATES
+        assert ": " + rows[1]["chosen"][0] in uncertainty.format_calibration(rows)
