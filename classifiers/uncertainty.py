@@ -244,6 +244,67 @@ def open_set(data: Dataset | str | os.PathLike, methods: Sequence[str] = FAST_ME
     return rows
 
 
+#: input channels of the methods' feature-space novelty (``open_set_inputs``): the IMU ones of
+#: rf-tdf, tdf-svm, svm-fft and sarcevic2023, and bai2019's acceleration axes
+NOVELTY_INPUTS: dict[str, tuple[str, ...] | None] = {
+    "imu": None, "acc": ("acc_x", "acc_y", "acc_z")}
+
+
+def open_set_inputs(data: Dataset | str | os.PathLike,
+                    novelty: Sequence[str] = ("class-gaussian", "mahalanobis"),
+                    inputs: dict[str, Sequence[str] | None] | None = None, n_splits: int = 5,
+                    max_folds: int | None = None, fold_seed: int = 21,
+                    window_s: float = borealtc.PAPER_WINDOW_S,
+                    hop_s: float = borealtc.PAPER_HOP_S,
+                    horizon_s: float | None = None) -> list[dict]:
+    """:func:`open_set` for the feature-space scores alone, without fitting a classifier: they
+    read the windows of the method's input channels, never its weights, so one feature pass
+    per channel set serves every fold and held-out class. One row per (``inputs`` name,
+    novelty, held-out class); the novelty model is fitted on every training window of the
+    known classes (``open_set`` holds a quarter of the runs out for the threshold, so its
+    AUROC can differ a little). ``mahalanobis`` scores the generic ``window_features`` (what
+    every method but ``sarcevic2023`` feeds it)."""
+    from classifiers.novelty import NOVELTY_MODELS, spectral_features, window_features
+
+    scores = [check_novelty_method(n) for n in novelty]
+    if not scores or "max_softmax" in scores:
+        raise ValueError(f"novelty must name feature-space scores {sorted(NOVELTY_MODELS)}; "
+                         f"max_softmax needs a fitted classifier (open_set), got {novelty!r}")
+    data = _data(data)
+    splits = _splits(data, n_splits, fold_seed, max_folds, window_s, hop_s)
+    n_avg = 1 if horizon_s is None else max(1, int(round(horizon_s / hop_s)))
+    rows = []
+    for where, channels in (NOVELTY_INPUTS if inputs is None else inputs).items():
+        cols = list(range(len(data.channels))) if channels is None else \
+            [list(data.channels).index(c) for c in channels]
+        feats = {"class-gaussian": spectral_features, "mahalanobis": window_features}
+        per_fold = [({k: feats[k](Xtr[..., cols]) for k in scores}, ytr,
+                     {k: feats[k](Xte[..., cols]) for k in scores}, yte, gte)
+                    for Xtr, ytr, Xte, yte, _, gte in splits]
+        for novel in _window_classes(data, splits):
+            for method in scores:
+                got = []
+                for Ftr, ytr, Fte, yte, gte in per_fold:
+                    if not np.any(yte == novel) or np.all(yte == novel):
+                        continue
+                    keep = ytr != novel
+                    s = NOVELTY_MODELS[method]().fit(Ftr[method][keep], ytr[keep]) \
+                        .score(Fte[method])
+                    new = yte == novel
+                    sh = running_mean(s, gte, n_avg)
+                    got.append([auroc(s[~new], s[new]), fpr_at_tpr(s[~new], s[new], 0.95),
+                                auroc(sh[~new], sh[new]), fpr_at_tpr(sh[~new], sh[new], 0.95)])
+                mean = np.mean(got, axis=0)
+                row = {"method": where, "held_out": str(novel), "folds": len(got),
+                       "auroc": float(mean[0]), "fpr_at_95tpr": float(mean[1]),
+                       "novelty_method": method}
+                if horizon_s is not None:
+                    row.update(horizon_s=float(horizon_s), auroc_horizon=float(mean[2]),
+                               fpr_at_95tpr_horizon=float(mean[3]))
+                rows.append(row)
+    return rows
+
+
 def open_set_means(rows: list[dict]) -> list[dict]:
     """Per method and novelty score, the mean over held-out classes of :func:`open_set`'s
     AUROC and FPR."""
@@ -315,9 +376,20 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap.add_argument("--methods", default=",".join(FAST_METHODS), help="comma-separated")
     ap.add_argument("--max-folds", type=int, default=None, help="first folds only (speed)")
     ap.add_argument("--out", default=None, help="folder for calibration.json, open_set.json")
+    ap.add_argument("--novelty-only", action="store_true",
+                    help="only the feature-space open-set table (open_set_inputs, no "
+                         "classifier fitted), with the score averaged over 5 s")
     args = ap.parse_args(argv)
     methods = [m for m in args.methods.split(",") if m]
     data = _data(args.root)
+    if args.novelty_only:
+        rows = open_set_inputs(data, max_folds=args.max_folds, horizon_s=5.0)
+        print(format_open_set(rows))
+        if args.out:
+            os.makedirs(args.out, exist_ok=True)
+            with open(os.path.join(args.out, "open_set_inputs.json"), "w") as f:
+                json.dump(rows, f, indent=1)
+        return
     cal = calibration_eval(data, methods, max_folds=args.max_folds)
     print(_table(cal, ["method", "folds", "accuracy_raw", "ece_raw", "ece_calibrated",
                        "brier_raw", "brier_calibrated", "nll_raw", "nll_calibrated"]))

@@ -163,3 +163,27 @@ def test_open_set_compares_scores_on_the_same_fits_and_averages_over_a_horizon()
         open_set(data, ["rf-tdf"], n_splits=3, window_s=1.0, hop_s=0.5, horizon_s=0.1)
     with pytest.raises(ValueError, match="unknown novelty method 'lof'"):
         open_set(data, ["rf-tdf"], n_splits=3, window_s=1.0, hop_s=0.5, novelty=["lof"])
+
+
+def test_open_set_inputs_scores_without_a_classifier_and_rejects_max_softmax() -> None:
+    from classifiers.data import Dataset
+    from classifiers.uncertainty import open_set_inputs
+
+    rng = np.random.default_rng(1)
+    t = np.arange(500) / 50.0
+    runs = []
+    for k, (f, amp) in enumerate([(3.0, 0.3), (9.0, 1.0), (17.0, 2.5)]):
+        for r in range(3):
+            x = amp * np.sin(2 * np.pi * f * t[:, None] + rng.uniform(0, 6.3, 6)) + \
+                0.3 * rng.standard_normal((500, 6))
+            runs.append({"sensors": x, "terrain": np.full(500, k),
+                         "attrs": {"run_id": f"{k}/{r}"}})
+    data = Dataset(runs, tuple(CHANNELS), 50.0, ("A", "B", "C"), {})
+    rows = open_set_inputs(data, n_splits=3, window_s=1.0, hop_s=0.5, horizon_s=2.0)
+    assert [(r["method"], r["novelty_method"]) for r in rows[:2]] == \
+        [("imu", "class-gaussian"), ("imu", "mahalanobis")]
+    assert len(rows) == 2 * 3 * 2 and all(r["folds"] == 3 for r in rows)
+    assert np.mean([r["auroc"] for r in rows if r["novelty_method"] == "class-gaussian"]) > 0.8
+    assert all(0 <= r["auroc_horizon"] <= 1 for r in rows)
+    with pytest.raises(ValueError, match="max_softmax needs a fitted classifier"):
+        open_set_inputs(data, novelty=["max_softmax"], n_splits=3, window_s=1.0, hop_s=0.5)
