@@ -233,14 +233,7 @@ def open_set(data: Dataset | str | os.PathLike, methods: Sequence[str] = FAST_ME
                         m += [auroc(sh[~new], sh[new]), fpr_at_tpr(sh[~new], sh[new], 0.95)]
                     got.setdefault(clf.novelty_method_, []).append(m)
             for method, per_fold in got.items():
-                mean = np.mean(per_fold, axis=0)
-                row = {"method": name, "held_out": str(novel), "folds": len(per_fold),
-                       "auroc": float(mean[0]), "fpr_at_95tpr": float(mean[1]),
-                       "novelty_method": method}
-                if horizon_s is not None:
-                    row.update(horizon_s=float(horizon_s), auroc_horizon=float(mean[2]),
-                               fpr_at_95tpr_horizon=float(mean[3]))
-                rows.append(row)
+                rows.append(_open_set_row(name, novel, method, per_fold, horizon_s))
     return rows
 
 
@@ -294,15 +287,21 @@ def open_set_inputs(data: Dataset | str | os.PathLike,
                     sh = running_mean(s, gte, n_avg)
                     got.append([auroc(s[~new], s[new]), fpr_at_tpr(s[~new], s[new], 0.95),
                                 auroc(sh[~new], sh[new]), fpr_at_tpr(sh[~new], sh[new], 0.95)])
-                mean = np.mean(got, axis=0)
-                row = {"method": where, "held_out": str(novel), "folds": len(got),
-                       "auroc": float(mean[0]), "fpr_at_95tpr": float(mean[1]),
-                       "novelty_method": method}
-                if horizon_s is not None:
-                    row.update(horizon_s=float(horizon_s), auroc_horizon=float(mean[2]),
-                               fpr_at_95tpr_horizon=float(mean[3]))
-                rows.append(row)
+                rows.append(_open_set_row(where, novel, method, got, horizon_s))
     return rows
+
+
+def _open_set_row(method: str, novel, novelty_method: str, per_fold: list,
+                  horizon_s: float | None) -> dict:
+    """One open-set row: fold means of [AUROC, FPR@95%TPR (, the same over the horizon)]."""
+    mean = np.mean(per_fold, axis=0)
+    row = {"method": method, "held_out": str(novel), "folds": len(per_fold),
+           "auroc": float(mean[0]), "fpr_at_95tpr": float(mean[1]),
+           "novelty_method": novelty_method}
+    if horizon_s is not None:
+        row.update(horizon_s=float(horizon_s), auroc_horizon=float(mean[2]),
+                   fpr_at_95tpr_horizon=float(mean[3]))
+    return row
 
 
 def open_set_means(rows: list[dict]) -> list[dict]:

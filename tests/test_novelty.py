@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_belief_uncertainty import _toy  # one toy vibration set for the uncertainty tests
 
 import classifiers
 from classifiers import io, novelty
@@ -65,21 +66,6 @@ def test_running_mean_is_causal_and_stays_inside_each_run() -> None:
             novelty.running_mean(s, g, bad)
     with pytest.raises(ValueError, match="groups has 2 entries for 6 scores"):
         novelty.running_mean(s, g[:2], 2)
-
-
-def _toy(n_per: int = 60, freqs=(5.0, 12.0, 20.0, 33.0), seed: int = 0):
-    """Windows of noisy vibration, one dominant frequency per class, 6 runs per class."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(50) / RATE
-    X, y, g = [], [], []
-    for k, f in enumerate(freqs):
-        for i in range(n_per):
-            amp = 1.0 + 0.2 * rng.standard_normal(6)
-            w = amp * np.sin(2 * np.pi * f * t[:, None] + rng.uniform(0, 6.3, 6))
-            X.append(w + 0.8 * rng.standard_normal((50, 6)))
-            y.append(f"c{k}")
-            g.append(f"c{k}/run{i % 6}")
-    return np.array(X), np.array(y), np.array(g)
 
 
 @pytest.mark.parametrize("method", ["rf-tdf", "bai2019"])
