@@ -11,21 +11,7 @@
 set -euo pipefail
 OUT=${1:-runs/benchmark}
 mkdir -p "$OUT"
-P='{"hidden_sizes": [10, 20, 40], "restarts": 2, "max_epochs": 100}'
-if [ ! -f "$OUT/rover_sarcevic.safetensors" ]; then
-  terrain-env collect --robot rover --layout sarcevic2023 --speeds 0.6,1.0,1.4,1.8 --runs 3 \
-      --seconds 40 --seed 0 --out "$OUT/rover_train.h5"
-  terrain-env train --method sarcevic2023 --dataset "$OUT/rover_train.h5" --window-s 0.5 \
-      --params "$P" --out "$OUT/rover_sarcevic.safetensors"
-fi
-if [ ! -f "$OUT/quad_fusion.safetensors" ]; then
-  terrain-env collect --robot quadruped --layout fusion2025 --speeds 0.4,0.7,1.0 --runs 4 \
-      --seconds 30 --seed 0 --out "$OUT/quad_train.h5"
-  terrain-env train --method fusion2025 --dataset "$OUT/quad_train.h5" --window-s 0.5 \
-      --hop-s 0.1 --rate-hz 50 --seed 0 \
-      --params '{"heatmap_backbone": "small", "lr": 0.001, "epochs": 6, "n_threads": 1}' \
-      --out "$OUT/quad_fusion.safetensors"
-fi
+bash "$(dirname "$0")/benchmark_classifiers.sh" "$OUT" both
 # the two robots side by side: the rover on two worker processes, the quadruped on one
 terrain-env benchmark --robot rover --suite standard --final --workers 2 \
     --classifiers "sarcevic2023=$OUT/rover_sarcevic.safetensors" --out "$OUT/rover" &

@@ -9,7 +9,7 @@ seeds (20000+), and aggregates with ``examples/rl_aggregate.py`` into ``OUT/rl_s
 interrupted run resumes where it stopped (a folder trained otherwise is refused, not mixed in).
 
     python examples/rl_seeds.py --seeds 0,1,2,3,4 --layouts sarcevic2023,mixed \
-        --classifier runs/belief_results/rover_sarcevic_w0.5.safetensors --out runs/rl_seeds
+        --classifier runs/benchmark/rover_sarcevic.safetensors --out runs/rl_seeds
 """
 
 from __future__ import annotations
