@@ -8,7 +8,8 @@ Numbers: docs/results/2026-12-13-classifier-latency.md.
   blocks of 1, 8 (a 400 Hz stream read by a 50 Hz controller) and 400 samples; also the whole
   ``OnlineClassifier.update`` (features + MLP at every 0.05 s hop).
 * filters: ``OnlineClassifier.update`` per control step (8 samples of a 400 Hz stream) with the
-  EMA, the Bayes filter, and the Bayes filter + novelty; the extra microseconds of each.
+  EMA, the Bayes filter, and the Bayes filter + novelty (``class-gaussian``, the default, and
+  ``mahalanobis``); the extra microseconds of each.
 * bai2019: one 1 s, 100 Hz, 3-axis window through ``predict_proba`` (target < 100 us).
 * fusion2025: one 0.5 s, 50 Hz window of 24 channels (acc, gyro, foot velocities, command)
   through ``predict_proba``, with the small heatmap backbone and with the default ResNet-18
@@ -97,8 +98,9 @@ def bench_sarcevic(seconds: float = 10.0) -> dict:
 
 def bench_filters(seconds: float = 20.0) -> dict:
     """``OnlineClassifier.update`` per 8-sample block (a 400 Hz stream, 50 Hz control) of a
-    calibrated sarcevic2023 model: EMA, Bayes filter, Bayes + novelty; the extra cost of the
-    filter and of novelty per control step."""
+    calibrated sarcevic2023 model: EMA, Bayes filter, Bayes + novelty (the default
+    ``class-gaussian`` score, and ``mahalanobis`` on the MLP's streamed features); the extra
+    cost of the filter and of novelty per control step."""
     rate, rng = 400.0, np.random.default_rng(0)
     X = rng.normal(size=(240, 200, 6))
     X[120:] *= 1.5
@@ -110,9 +112,14 @@ def bench_filters(seconds: float = 20.0) -> dict:
     stream = rng.normal(size=(int(seconds * rate), 6))
     steps = len(stream) // 8
     out = {}
-    for label, kw in (("ema", {}), ("bayes", {"bayes_switch": 0.01}),
-                      ("bayes_novelty", {"bayes_switch": 0.01, "novelty": True})):
-        online = OnlineClassifier(clf, rate, IMU, hop_s=0.05, **kw)
+    import copy
+
+    maha = copy.deepcopy(clf).refit_novelty(X, y, groups, novelty="mahalanobis")
+    for label, kw, model in (
+            ("ema", {}, clf), ("bayes", {"bayes_switch": 0.01}, clf),
+            ("bayes_novelty", {"bayes_switch": 0.01, "novelty": True}, clf),
+            ("bayes_novelty_mahalanobis", {"bayes_switch": 0.01, "novelty": True}, maha)):
+        online = OnlineClassifier(model, rate, IMU, hop_s=0.05, **kw)
 
         def loop(online=online):
             online.reset()
@@ -124,6 +131,9 @@ def bench_filters(seconds: float = 20.0) -> dict:
     out["bayes_filter_extra_us_per_step"] = out["online_bayes_us_per_control_step"] - base
     out["novelty_extra_us_per_step"] = (out["online_bayes_novelty_us_per_control_step"]
                                         - out["online_bayes_us_per_control_step"])
+    out["novelty_mahalanobis_extra_us_per_step"] = (
+        out["online_bayes_novelty_mahalanobis_us_per_control_step"]
+        - out["online_bayes_us_per_control_step"])
     return out
 
 
@@ -219,6 +229,7 @@ def bench_motor_loop(steps: int = 1500, repeats: int = 3) -> dict:
         cases = {"none": (None, None), "imu": (params, None), "imu+motor": (motor, None),
                  "imu_bayes": (params, bayes), "imu_bayes_novelty": (params, {**bayes,
                                                                           "novelty": True}),
+                 "imu_bayes_novelty_mahalanobis": (params, {**bayes, "novelty": True}),
                  "imu+motor_bayes": (motor, bayes)}
         ds = load_dataset(data)
         w = make_windows(ds, 0.5, 0.05)
@@ -234,6 +245,12 @@ def bench_motor_loop(steps: int = 1500, repeats: int = 3) -> dict:
                     models[key] = str(Path(tmp) / f"{key}.safetensors")
                     io.save(clf, models[key])
                     out[f"loop_{key}_channels"] = len(clf.used_channels_)
+                if label.endswith("_mahalanobis"):  # the same weights, the other score
+                    clf = io.load(models[key]).refit_novelty(w.X, w.y, w.groups,
+                                                             novelty="mahalanobis")
+                    models[label] = str(Path(tmp) / f"{label}.safetensors")
+                    io.save(clf, models[label])
+                    key = label
                 belief = models[key]
             r = env_step.bench_env(
                 lambda b=belief, o=opts: gym.make("terrain_env/Rover-v0", layout="sarcevic2023",

@@ -374,6 +374,16 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
                 {k: getattr(self, f"novelty_{k}") for k in NOVELTY_STATE_KEYS[method]})
         return g
 
+    def window_novelty_scorer(self, n_samples: int):
+        """A callable scoring one window ``[n_samples, C]`` of the method's inputs as
+        ``novelty_score`` does, faster, for the loop; None where the batch path is all there
+        is (``mahalanobis`` on a method's own inputs, ``max_softmax``)."""
+        from classifiers.novelty import WindowSpectralScorer
+
+        if not hasattr(self, "novelty_centres_") or self._active_novelty() != "class-gaussian":
+            return None
+        return WindowSpectralScorer(self._novelty_model_loaded(), n_samples)
+
     def _novelty(self, Xs: np.ndarray) -> np.ndarray:
         """``novelty_score`` of windows already reduced to the method's inputs."""
         if hasattr(self, "novelty_centres_"):

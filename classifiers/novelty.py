@@ -23,6 +23,7 @@ evidence a filter in the loop accumulates).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 #: scores a window classifier can fit (``WindowClassifier.fit(..., novelty=)``)
 NOVELTY_METHODS = ("class-gaussian", "mahalanobis", "max_softmax")
@@ -91,7 +92,8 @@ class ClassGaussianNovelty:
 
     A class whose runs differ a lot gets a wide Gaussian, so its new runs are not called
     novel, while a tight class (one floor, one speed) still rejects what lies off it. A class
-    with fewer than 2 windows cannot have a covariance: a ValueError.
+    with fewer than 2 windows cannot have a covariance: a ValueError; a singular one (fewer
+    windows than features, no shrinkage) is floored at 1e-3 of its mean variance.
     """
 
     def fit(self, features: np.ndarray, y: np.ndarray) -> ClassGaussianNovelty:
@@ -107,9 +109,16 @@ class ClassGaussianNovelty:
                 raise ValueError(f"class {str(c)!r} has {len(Zc)} window(s); a class covariance "
                                  "needs at least 2")
             lw = LedoitWolf().fit(Zc)
+            cov, precision = lw.covariance_, lw.precision_
+            ev = np.linalg.eigvalsh(cov)
+            if ev[0] <= 1e-6 * max(ev.mean(), 1e-12):
+                # a class of a few windows (a run split off by the hold-out) can get no
+                # shrinkage and a singular covariance: floor it at 1e-3 of its mean variance
+                cov = cov + 1e-3 * max(ev.mean(), 1e-12) * np.eye(len(cov))
+                precision = np.linalg.inv(cov)
             centres.append(lw.location_)
-            whiten.append(np.linalg.cholesky(lw.precision_))
-            logdet.append(np.linalg.slogdet(lw.covariance_)[1])
+            whiten.append(np.linalg.cholesky(precision))
+            logdet.append(np.linalg.slogdet(cov)[1])
         self.centres_, self.whiten_ = np.stack(centres), np.stack(whiten)
         self.logdet_ = np.asarray(logdet, np.float64)
         return self
@@ -133,6 +142,84 @@ class ClassGaussianNovelty:
         for k, v in state.items():
             setattr(g, k, np.asarray(v, np.float64))
         return g
+
+
+class WindowSpectralScorer:
+    """``model.score(spectral_features(w[None]))[0]`` for one window ``w [T, C]`` at a time:
+    what the loop calls at every hop. One FFT and one compiled pass (features, whitening,
+    the smallest class score) instead of a dozen array operations per window; equal to the
+    batch path up to rounding (about 1e-12)."""
+
+    def __init__(self, model: ClassGaussianNovelty, n_samples: int, n_bands: int = 8):
+        n = n_samples // 2 + 1
+        edges = np.unique(np.round(np.geomspace(1, n, n_bands + 1)).astype(int))
+        edges = edges[np.r_[True, np.diff(edges) > 0]]  # the bands spectral_features keeps
+        self.edges = np.ascontiguousarray(edges, np.int64)
+        self.n_samples = int(n_samples)
+        # rows of L' are contiguous: (z - m) L = L' (z - m), L lower triangular
+        self._args = (np.ascontiguousarray(model.mean_, np.float64),
+                      np.ascontiguousarray(model.scale_, np.float64),
+                      np.ascontiguousarray(model.centres_, np.float64),
+                      np.ascontiguousarray(np.swapaxes(model.whiten_, 1, 2), np.float64),
+                      np.ascontiguousarray(model.logdet_, np.float64))
+
+    def __call__(self, window: np.ndarray) -> float:
+        w = np.asarray(window, np.float64)
+        if w.shape[0] != self.n_samples:
+            raise ValueError(f"window has {w.shape[0]} samples, the scorer was built for "
+                             f"{self.n_samples}")
+        spec = np.fft.rfft(w, axis=0)  # the mean moves only bin 0, which no band uses
+        return _spectral_class_score(w, spec, self.edges, *self._args)
+
+
+@njit(cache=True)
+def _spectral_class_score(w, spec, edges, mean, scale, centres, whiten_t, logdet):
+    """:func:`spectral_features` of one window (log std, log RMS of the difference, log band
+    powers, band-major), standardised, then ``min_k |L_k' (z - m_k)|^2 + logdet_k`` with
+    ``whiten_t[k] = L_k'`` upper triangular."""
+    T, C = w.shape
+    nb = len(edges) - 1
+    d = C * (2 + nb)
+    f = np.empty(d)
+    for c in range(C):
+        m = 0.0
+        for t in range(T):
+            m += w[t, c]
+        m /= T
+        v = 0.0
+        for t in range(T):
+            e = w[t, c] - m
+            v += e * e
+        s = 0.0
+        for t in range(T - 1):
+            e = w[t + 1, c] - w[t, c]
+            s += e * e
+        f[c] = np.log(np.sqrt(v / T) + 1e-9)
+        f[C + c] = np.log(np.sqrt(s / (T - 1)) + 1e-9)
+    for b in range(nb):
+        lo, hi = edges[b], edges[b + 1]
+        for c in range(C):
+            p = 0.0
+            for k in range(lo, hi):
+                z = spec[k, c]
+                p += z.real * z.real + z.imag * z.imag
+            f[2 * C + b * C + c] = np.log(p / (hi - lo) + 1e-12)
+    for i in range(d):
+        f[i] = (f[i] - mean[i]) / scale[i]
+    best = np.inf
+    r = np.empty(d)
+    for k in range(len(logdet)):
+        for i in range(d):
+            r[i] = f[i] - centres[k, i]
+        q = logdet[k]
+        for row in range(d):
+            y = 0.0
+            for i in range(row, d):
+                y += whiten_t[k, row, i] * r[i]
+            q += y * y
+        if q < best:
+            best = q
+    return best
 
 
 #: the fitted feature-space model of each novelty method that has one, and its state keys

@@ -177,6 +177,11 @@ class OnlineClassifier:
         self.resampler = StreamResampler(self.sample_rate_hz, self.rate, len(needed))
         make_extractor = getattr(window_clf, "streaming_extractor", None)
         self._extractor = make_extractor(self.hop) if make_extractor else None
+        # the 'mahalanobis' score of a streaming method is on its own streamed features
+        self._streamed_novelty = self.novelty and self._extractor is not None and \
+            hasattr(window_clf, "novelty_from_streaming") and \
+            hasattr(window_clf, "novelty_centres_") and \
+            window_clf._active_novelty() == "mahalanobis"
         self.reset()
 
     def __reduce__(self):
@@ -191,10 +196,14 @@ class OnlineClassifier:
         clf = self.clf
         self._predict_one = make() if make is not None else (
             lambda w: clf._predict_proba(w[None])[0])
+        make_scorer = getattr(clf, "window_novelty_scorer", None)  # likewise, for novelty
+        self._novelty_one = make_scorer(self.window) if self.novelty and make_scorer else None
         self.resampler.reset()
         if self._extractor is not None:
             self._extractor.reset()
-        self._tail = np.zeros((0, len(self._plan.inputs)))
+        # the stream's recent samples, for methods that score windows (see _append)
+        self._hist = np.zeros((self.window + 4096, len(self._plan.inputs)))
+        self._start = self._fill = 0
         self._n = 0  # resampled samples seen
         self.belief: np.ndarray | None = None
         self.belief_age_s = float("inf")
@@ -256,21 +265,38 @@ class OnlineClassifier:
         s, hit, fa = self.bayes_switch, self.NOVELTY_HIT_RATE, self.clf.novelty_fpr_
         u = (1 - s) * self._unknown + s * (1 - self._unknown)
         lu, lk = (hit, fa) if flag else (1 - hit, 1 - fa)
-        self._unknown = u * lu / (u * lu + (1 - u) * lk)
-        return np.append((1 - self._unknown) * post, self._unknown)
+        self._unknown = u = u * lu / (u * lu + (1 - u) * lk)
+        out = np.empty(len(post) + 1)
+        np.multiply(post, 1 - u, out=out[:-1])
+        out[-1] = u
+        return out
+
+    def _append(self, x: np.ndarray) -> None:
+        """Keep the stream's last ``window - 1`` samples and ``x`` contiguous in ``_hist``
+        (global sample ``_start`` first): windows are then views, not copies."""
+        n, keep = len(x), min(self._fill, self.window - 1)
+        if self._fill + n > len(self._hist):
+            old = self._hist[self._fill - keep:self._fill].copy()
+            if keep + n > len(self._hist):
+                self._hist = np.empty((keep + n + self.window, self._hist.shape[1]))
+            self._hist[:keep] = old
+            self._start += self._fill - keep
+            self._fill = keep
+        self._hist[self._fill:self._fill + n] = x
+        self._fill += n
+
+    def _window_at(self, end: int) -> np.ndarray:
+        """The window whose last sample is global index ``end`` (a view into ``_hist``)."""
+        i = int(end) - self._start + 1
+        return self._hist[i - self.window:i]
 
     def _windows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Windows completed by the resampled block ``x``: end indices, raw probabilities and
         novelty flags (0 without novelty)."""
         m = self.n_known
-        buf = idx = None
-        streamed_novelty = self.novelty and self._extractor is not None and \
-            hasattr(self.clf, "novelty_from_streaming") and hasattr(self.clf, "novelty_centres_") \
-            and self.clf._active_novelty() == "mahalanobis"  # the streamed features are its own
+        streamed_novelty = self._streamed_novelty
         if self._extractor is None or (self.novelty and not streamed_novelty):
-            buf = np.concatenate([self._tail, x])  # the last window - 1 samples, then the new
-            start0 = self._n - len(self._tail)  # global index of buf[0]
-            self._tail = buf[max(len(buf) - (self.window - 1), 0):]
+            self._append(x)
         if self._extractor is not None:
             ends, feats = self._extractor.update(x)
             # one window at a time: a matrix product's rounding depends on its batch size
@@ -279,17 +305,16 @@ class OnlineClassifier:
             first = max(self.window - 1, self._n)
             first += (-(first - (self.window - 1))) % self.hop
             ends = np.arange(first, self._n + len(x), self.hop)
-            idx = (ends - start0)[:, None] + np.arange(-self.window + 1, 1)[None]
-            proba = np.array([self._predict_one(buf[i]) for i in idx])
+            proba = np.array([self._predict_one(self._window_at(e)) for e in ends])
         proba = proba.reshape(len(ends), m)
         flags = np.zeros(len(ends))
         if streamed_novelty and len(ends):
             scores = np.array([self.clf.novelty_from_streaming(f[None])[0] for f in feats])
             flags = (scores > self.clf.novelty_threshold_).astype(float)
         elif self.novelty and len(ends):
-            if idx is None:
-                idx = (np.asarray(ends) - start0)[:, None] + np.arange(-self.window + 1, 1)[None]
-            scores = self.clf._novelty(buf[idx])
+            one = self._novelty_one
+            scores = self.clf._novelty(np.stack([self._window_at(e) for e in ends])) \
+                if one is None else np.array([one(self._window_at(e)) for e in ends])
             flags = (scores > self.clf.novelty_threshold_).astype(float)
         return ends, proba, flags
 

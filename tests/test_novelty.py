@@ -41,6 +41,48 @@ def test_class_gaussian_sees_a_tight_class_that_one_shared_covariance_blurs() ->
         novelty.ClassGaussianNovelty().fit(np.r_[F, F[:1]], np.r_[y, ["C"]])
 
 
+def test_a_class_of_two_windows_gets_a_floored_covariance_not_a_crash() -> None:
+    # the hold-out can leave a class two windows in 8 dimensions: no shrinkage, singular
+    F, y, new = _spreads()
+    F2, y2 = np.r_[F, F[:2] + 3.0], np.r_[y, ["C", "C"]]
+    g = novelty.ClassGaussianNovelty().fit(F2, y2)
+    assert np.all(np.isfinite(g.score(new))) and np.all(np.isfinite(g.class_scores(F2[-2:])))
+    # the big classes' Gaussians are the same as without the small one, up to the standardising
+    assert g.score(F2[-2:]).max() < g.score(new).min()
+
+
+def test_the_one_window_scorer_equals_the_batch_score_and_the_loop_uses_it() -> None:
+    from classifiers.online import OnlineClassifier, run_offline
+
+    X, y, g = _toy(n_per=24, seed=5)
+    clf = classifiers.make("sarcevic2023", sample_rate_hz=RATE, channels=CHANNELS,
+                           **classifiers.get_class("sarcevic2023").test_params)
+    clf.fit(X, y, calibration="temperature", groups=g)
+    assert clf._active_novelty() == "class-gaussian"
+    Xs = clf._check_X(X[:12], fitting=False)
+    one = clf.window_novelty_scorer(Xs.shape[1])
+    np.testing.assert_allclose([one(w) for w in Xs], clf.novelty_score(X[:12]), rtol=1e-9)
+    with pytest.raises(ValueError, match="window has 3 samples"):
+        one(Xs[0, :3])
+    # in the loop: the flags are the batch scores of the same windows against the threshold
+    stream = np.concatenate([X[y == "c0"][:3].reshape(-1, 6), X[y == "c1"][:3].reshape(-1, 6)])
+    online = OnlineClassifier(clf, RATE, CHANNELS, hop_s=0.05, bayes_switch=0.05, novelty=True)
+    assert online._novelty_one is not None
+    online.reset()
+    flags, ends = [], []
+    for i in range(0, len(stream), 5):
+        online.update(stream[i:i + 5])
+        flags.extend(f for _, _, f in online.raw_events)
+        ends.extend(e for e, _, _ in online.raw_events)
+    W = clf.window_samples_
+    batch = clf.novelty_score(np.stack([stream[e - W + 1:e + 1] for e in ends]))
+    np.testing.assert_array_equal(flags, (batch > clf.novelty_threshold_).astype(float))
+    assert len(run_offline(online, stream)) == len(ends)
+    # a score without a one-window path keeps the batch path
+    clf.refit_novelty(X, y, g, novelty="max_softmax")
+    assert clf.window_novelty_scorer(W) is None
+
+
 def test_spectral_features_ignore_channel_offsets_and_scale_by_a_constant() -> None:
     rng = np.random.default_rng(0)
     X = rng.standard_normal((4, 170, 3))  # 1.7 s at 100 Hz: 8 distinct log-spaced bands
