@@ -67,6 +67,10 @@ def cases(models: dict[str, str]):
         "rover sarcevic2023 (unwrapped)": (
             lambda: gym.make("terrain_env/Rover-v0", layout="sarcevic2023").unwrapped,
             lambda i: np.array([0.5, 0.0], np.float32)),
+        # the Husky A200 with its chassis vibration model (drawn per step, seeded at reset)
+        "husky sarcevic2023 (gym.make, half its top speed)": (
+            lambda: gym.make("terrain_env/Rover-v0", robot="husky", layout="sarcevic2023"),
+            lambda i: np.array([0.5, 0.0], np.float32)),
     }
     for name, path in models.items():  # a classifier in the loop (issue 5's targets)
         robot = "Quadruped" if name == "fusion2025" else "Rover"
