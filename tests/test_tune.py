@@ -243,6 +243,7 @@ def test_recheck_guard_keeps_blind_unless_a_finalist_beats_it(monkeypatch) -> No
 
     class Checker:  # trial k's recheck returns are table[k], episode by episode
         robot = controller = mode = layouts = okw = classes = executor = max_steps = None
+        env_kwargs: dict = {}
 
         def __init__(self, *a, **k):
             pass
@@ -286,3 +287,60 @@ def test_compare_tunes_the_oracle_in_the_shape_it_is_compared_in(tmp_path: Path,
                        tune_seeds=1)
     doc = json.loads((tmp_path / "c" / "tune" / "scheduler_oracle" / "params.json").read_text())
     assert doc["belief_classes"] == list(LABEL_NAMES) and len(rows) == 1
+
+
+class _RobotProbe:
+    """A controller factory that records which rover model each episode drove."""
+
+    seen: list[str] = []
+
+    def __init__(self, env) -> None:
+        _RobotProbe.seen.append(env.unwrapped.robot.name)
+
+    def act(self, obs, info):
+        import numpy as np
+
+        return np.array([0.5, 0.0], np.float32)
+
+
+def test_env_kwargs_reach_every_episode_and_the_tuned_params(tmp_path: Path, capsys) -> None:
+    from terrain_env.cli import main
+    from terrain_env.experiments.compare import compare, merge_env_kwargs
+
+    husky = {"robot": "husky"}
+    _RobotProbe.seen = []
+    compare("rover", _RobotProbe, "none", [LAY], 2, tmp_path / "c", max_steps=20,
+            progress=False, plots=False, env_kwargs=husky)
+    assert _RobotProbe.seen == ["husky", "husky"]
+    doc = _tune(tmp_path, "t", "constant", "none", 1, env_kwargs=husky)
+    assert doc["env_kwargs"] == husky
+    params = str(tmp_path / "t" / "params.json")
+    rows = compare("rover", params, "none", [LAY], 1, tmp_path / "d", max_steps=20,
+                   progress=False, plots=False, env_kwargs=husky)
+    assert len(rows) == 1
+    # values tuned on the Husky are not compared on another rover, and the reverse
+    with pytest.raises(ValueError, match="tuned with env_kwargs {'robot': 'husky'}"):
+        compare("rover", params, "none", [LAY], 1, tmp_path / "e", progress=False)
+    plain = _tune(tmp_path, "p", "constant", "none", 1)
+    assert "env_kwargs" not in plain
+    with pytest.raises(ValueError, match="tuned with env_kwargs {}"):
+        compare("rover", str(tmp_path / "p" / "params.json"), "none", [LAY], 1,
+                tmp_path / "f", progress=False, env_kwargs=husky)
+    # bad options: named, before any episode or folder
+    with pytest.raises(ValueError, match="'layout' is set by the comparison itself"):
+        compare("rover", "constant", "none", [LAY], 1, tmp_path / "g",
+                env_kwargs={"layout": "flat"})
+    with pytest.raises(ValueError, match="'wheel_radius': the rover env takes no such option"):
+        _tune(tmp_path, "h", "constant", "none", 1, env_kwargs={"wheel_radius": 0.2})
+    with pytest.raises(ValueError, match="unknown rover 'mars'|'mars'"):
+        compare("rover", "constant", "none", [LAY], 1, tmp_path / "i",
+                env_kwargs={"robot": "mars"})
+    assert not any((tmp_path / n).exists() for n in "efghi")
+    # an RL agent's own options may not be overridden
+    assert merge_env_kwargs({"frame_skip": 24}, husky) == {"frame_skip": 24, **husky}
+    with pytest.raises(ValueError, match="frame_skip=16: m.zip was trained with frame_skip=24"):
+        merge_env_kwargs({"frame_skip": 24}, {"frame_skip": 16}, "m.zip")
+    with pytest.raises(SystemExit):
+        main(["compare", "--controller", "constant", "--env-kwargs", "[1]", "--out",
+              str(tmp_path / "j")])
+    assert "expected a JSON object" in capsys.readouterr().err

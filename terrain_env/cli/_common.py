@@ -224,6 +224,13 @@ def add_robot(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", choices=ROBOTS, default="rover", help="which robot drives")
 
 
+def add_env_kwargs(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--env-kwargs", type=json_object, default=None, metavar="JSON",
+                   help='options of every episode\'s env, a JSON object: e.g. '
+                        '\'{"robot": "husky"}\' or \'{"material_variation": 1.0}\' '
+                        '(the env\'s keyword arguments; tuning uses them too)')
+
+
 def add_seed(p: argparse.ArgumentParser, help: str = "random seed") -> None:
     p.add_argument("--seed", type=seed_int, default=0, metavar="N", help=help)
 

@@ -9,6 +9,7 @@ from pathlib import Path
 from terrain_env.cli._common import (
     Outcome,
     add_command,
+    add_env_kwargs,
     add_executor,
     add_force,
     add_robot,
@@ -65,6 +66,7 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                         "(default: the suite's; 0: keep the best trial)")
     p.add_argument("--seeds", type=int_upto(10_000), default=None, metavar="N",
                    help="held-out episodes per pair (default: the suite's)")
+    add_env_kwargs(p)
     add_executor(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     add_force(p)
@@ -96,7 +98,7 @@ def run(args: argparse.Namespace) -> Outcome:
               trials=args.trials, tune_seeds=args.tune_seeds, seeds=args.seeds,
               layouts=layouts, workers=args.workers, executor=args.executor,
               ray_address=args.ray_address, force=args.force,
-              recheck_seeds=args.recheck_seeds)
+              recheck_seeds=args.recheck_seeds, env_kwargs=args.env_kwargs)
     out = Path(args.out)
     print((out / "results.md").read_text())
     first = REPORT if args.final else SELECTION

@@ -9,6 +9,7 @@ from terrain_env.cli._common import (
     Outcome,
     add_command,
     add_controller,
+    add_env_kwargs,
     add_executor,
     add_force,
     add_robot,
@@ -85,6 +86,7 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                    help="classifier hop in s (default: 0.05 s)")
     p.add_argument("--smoothing", type=fraction, metavar="W", default=0.0,
                    help="EMA weight of the old belief, in [0, 1)")
+    add_env_kwargs(p)
     add_executor(p)
     p.add_argument("--no-plots", action="store_true", help="skip the timeline/trajectory plots")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
@@ -112,7 +114,7 @@ def run(args: argparse.Namespace) -> Outcome:
             args.rover_mode, args.workers, not args.no_plots, force=args.force,
             tune_trials=args.tune_trials, tune_seeds=args.tune_seeds,
             executor=args.executor, ray_address=args.ray_address,
-            tune_recheck=args.tune_recheck)
+            tune_recheck=args.tune_recheck, env_kwargs=args.env_kwargs)
     print((Path(args.out) / "summary.md").read_text())
     out = Path(args.out)
     return Outcome({"episodes": range(first, first + args.seeds)}, written_since(out, start),

@@ -8,6 +8,7 @@ from pathlib import Path
 from terrain_env.cli._common import (
     Outcome,
     add_command,
+    add_env_kwargs,
     add_executor,
     add_force,
     add_robot,
@@ -72,6 +73,7 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                         "blind trial there (paired 95 %% t interval above 0; 0: the best trial)")
     p.add_argument("--max-steps", type=int_upto(10**7), default=None, metavar="N",
                    help="episode step limit (default: the env's)")
+    add_env_kwargs(p)
     add_executor(p)
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     add_force(p)
@@ -97,7 +99,7 @@ def run(args: argparse.Namespace) -> Outcome:
                sampler=args.sampler, constant=start, workers=args.workers,
                executor=args.executor, ray_address=args.ray_address,
                max_steps=args.max_steps, force=args.force,
-               recheck_seeds=args.recheck_seeds)
+               recheck_seeds=args.recheck_seeds, env_kwargs=args.env_kwargs)
     print(f"best score {doc['score']:.3f} (trial {doc['best_trial']}; blind first trial "
           f"{doc['first_trial_score']:.3f})")
     for k, v in doc["params"].items():

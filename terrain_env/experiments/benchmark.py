@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from terrain_env.experiments.compare import compare, parse_beliefs
+from terrain_env.experiments.compare import check_env_kwargs, compare, parse_beliefs
 from terrain_env.experiments.summary import csv_text
 from terrain_env.terrain.layout import PRESETS, TerrainLayout
 from terrain_env.utils.files import write_atomic
@@ -112,11 +112,13 @@ def benchmark(robot: str, suite: str, out: str | os.PathLike, *,
               seeds: int | None = None, layouts: Sequence[str] | None = None,
               workers: int = 1, executor: str = "local", ray_address: str | None = None,
               progress: bool = True, force: bool = False,
-              max_steps: int | None = None, recheck_seeds: int | None = None) -> list[dict]:
+              max_steps: int | None = None, recheck_seeds: int | None = None,
+              env_kwargs: dict | None = None) -> list[dict]:
     """Run the suite; returns every summary row (with ``patch_m``). ``trials``, ``tune_seeds``
     and ``seeds`` override the suite's budget; ``layouts`` picks some of its layouts;
     ``max_steps`` cuts every episode short (smoke tests only: the verdicts need whole
-    episodes)."""
+    episodes); ``env_kwargs`` are every env's options (``compare``'s), e.g.
+    ``{"material_variation": 1.0}``."""
     from classifiers import io as cio
     from terrain_env.experiments.executor import check_executor, make_executor
 
@@ -131,6 +133,7 @@ def benchmark(robot: str, suite: str, out: str | os.PathLike, *,
         lays = {n: lays[n] for n in layouts}
     trials, tune_seeds, seeds = trials or s.trials, tune_seeds or s.tune_seeds, seeds or s.seeds
     recheck_seeds = s.recheck_seeds if recheck_seeds is None else recheck_seeds
+    env_kwargs = check_env_kwargs(robot, env_kwargs)
     check_executor(executor, ray_address)
     clfs = classifier_modes(classifiers)
     loaded = {m.label: cio.load(m.source) for m in clfs}
@@ -143,10 +146,12 @@ def benchmark(robot: str, suite: str, out: str | os.PathLike, *,
     with make_executor(executor, workers, ray_address) as ex:  # one pool for every layout
         for name, spec in lays.items():
             rows += _layout(robot, name, spec, clfs, clf_classes, seeds, out, first, trials,
-                            tune_seeds, ex, progress, force, max_steps, recheck_seeds)
+                            tune_seeds, ex, progress, force, max_steps, recheck_seeds,
+                            env_kwargs)
             write_atomic(out / "results.csv", csv_text(rows))  # partial results survive a stop
     budget = {"trials": trials, "tune_seeds": tune_seeds, "seeds": seeds,
-              "first_seed": first, "block": block_of(first), "recheck_seeds": recheck_seeds}
+              "first_seed": first, "block": block_of(first), "recheck_seeds": recheck_seeds,
+              **({"env_kwargs": env_kwargs} if env_kwargs else {})}
     write_report(out, rows, robot, suite, budget)
     return rows
 
@@ -247,13 +252,15 @@ def _guard_text(g: dict | None) -> str:
 
 def _layout(robot: str, name: str, spec: str | dict, clfs: list, clf_classes: dict, seeds: int,
             out: Path, first: int, trials: int, tune_seeds: int, ex, progress: bool,
-            force: bool, max_steps: int | None, recheck: int = 0) -> list[dict]:
+            force: bool, max_steps: int | None, recheck: int = 0,
+            env_kwargs: dict | None = None) -> list[dict]:
     """One layout: tune every pair, compare them; the summary rows with the patch length."""
     modes = ["none", "oracle"] + [m for m in clfs if _covers(clf_classes[m.label], spec)]
     summary = compare(robot, list(CONTROLLERS), modes, {name: spec}, seeds,
                       out / "layouts" / name, seed_offset=first, plots=False,
                       progress=progress, tune_trials=trials, tune_seeds=tune_seeds,
-                      executor=ex, force=force, max_steps=max_steps, tune_recheck=recheck)
+                      executor=ex, force=force, max_steps=max_steps, tune_recheck=recheck,
+                      env_kwargs=env_kwargs)
     return [{"robot": robot, "patch_m": patch_length(spec), **r} for r in summary]
 
 
@@ -308,6 +315,8 @@ def results_markdown(rows: Sequence[dict], robot: str, suite: str, budget: dict)
             f"({budget['block']} block). Gaps: mean return difference, paired by seed, 95 % "
             f"bootstrap interval; n.s.: the interval includes 0. Several comparisons per "
             f"layout: each interval is 95 % on its own.")
+    if budget.get("env_kwargs"):
+        head += f" Env options of every episode: {budget['env_kwargs']}."
     cols = ["layout", "patch m", "constant", "reactive - constant", "oracle - constant",
             "oracle - reactive"]
     for c in clfs:

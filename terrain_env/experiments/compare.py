@@ -215,11 +215,56 @@ def _make_env(robot: str, layout: dict, mode: BeliefMode, extra: dict,
                                                         env_kwargs.get("frame_skip")))
 
 
+#: env options a comparison sets itself (the course, the belief, the observation)
+COMPARE_SETS = ("layout", "belief", "belief_kwargs", "obs_fields", "render_mode")
+
+
+def check_env_kwargs(robot: str, env_kwargs: Mapping[str, Any] | None) -> dict:
+    """``env_kwargs`` as a plain dict, checked against the env's constructor (``robot="husky"``,
+    ``material_variation=1.0``, ``frame_skip=...``); a ValueError naming a key it does not
+    take or one the comparison sets itself (``COMPARE_SETS``)."""
+    import inspect
+
+    from terrain_env.envs import QuadrupedEnv, RoverEnv
+
+    if env_kwargs is None:
+        return {}
+    if not isinstance(env_kwargs, Mapping) or not all(isinstance(k, str) for k in env_kwargs):
+        raise ValueError(f"env_kwargs must be a dict of option names to values, got "
+                         f"{env_kwargs!r}")
+    taken = [k for k in inspect.signature(
+        (RoverEnv if robot == "rover" else QuadrupedEnv).__init__).parameters if k != "self"]
+    for k in env_kwargs:
+        if k in COMPARE_SETS:
+            raise ValueError(f"env_kwargs {k!r} is set by the comparison itself; allowed: "
+                             f"{sorted(set(taken) - set(COMPARE_SETS))}")
+        if k not in taken and k != "max_episode_steps":
+            raise ValueError(f"env_kwargs {k!r}: the {robot} env takes no such option; "
+                             f"allowed: {sorted(set(taken) - set(COMPARE_SETS))}")
+    return dict(env_kwargs)
+
+
+def merge_env_kwargs(model: Mapping[str, Any] | None, user: Mapping[str, Any] | None,
+                     what: str = "the model") -> dict:
+    """A model's env options (an RL agent's ``frame_skip``) with the comparison's; a
+    ValueError where both set one option to different values (the agent would act in an env
+    it was not trained in)."""
+    out = dict(model or {})
+    for k, v in (user or {}).items():
+        if k in out and out[k] != v:
+            raise ValueError(f"env_kwargs {k}={v!r}: {what} was trained with {k}={out[k]!r}")
+        out[k] = v
+    return out
+
+
 def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode,
                 controller: str | Callable,
                 seed: int, oracle_kw: dict, rover_mode: str = "argmax",
-                record: bool = False, max_steps: int | None = None) -> dict:
-    """One episode -> a row of ``episodes.csv`` (and the trace for the plots if ``record``)."""
+                record: bool = False, max_steps: int | None = None,
+                env_kwargs: Mapping[str, Any] | None = None) -> dict:
+    """One episode -> a row of ``episodes.csv`` (and the trace for the plots if ``record``).
+    ``env_kwargs``: options of the env (``check_env_kwargs``), beside those an RL model was
+    trained with."""
     cfg: dict = {}
     if isinstance(controller, str) and controller != "scripted":
         # the observation fields and env options the model was trained with
@@ -227,7 +272,7 @@ def run_episode(robot: str, layout_name: str, layout: dict, mode: BeliefMode,
 
         cfg = model_config(controller)
     env = _make_env(robot, layout, mode, oracle_kw, max_steps, cfg.get("obs_fields"),
-                    cfg.get("env_kwargs"))
+                    merge_env_kwargs(cfg.get("env_kwargs"), env_kwargs, str(controller)))
     base = env.unwrapped
     if callable(controller):  # a Python controller factory: env -> object with act(obs, info)
         ctrl = controller(env)
@@ -529,7 +574,8 @@ def compare(robot: str, controller: Any, beliefs: str | Sequence[str],
             workers: int = 1, plots: bool = True, progress: bool = True,
             max_steps: int | None = None, force: bool = False, tune_trials: int = 0,
             tune_seeds: int = 4, executor: Any = "local",
-            ray_address: str | None = None, tune_recheck: int = 0) -> list[dict]:
+            ray_address: str | None = None, tune_recheck: int = 0,
+            env_kwargs: Mapping[str, Any] | None = None) -> list[dict]:
     """Run the comparison, write the files, return the summary rows. ``out`` is checked
     before the first episode (``terrain_env.utils.outputs``; ``force`` writes over files of
     another kind).
@@ -541,10 +587,13 @@ def compare(robot: str, controller: Any, beliefs: str | Sequence[str],
     ``terrain-env tune``, a path to an SB3 ``model.zip``, or a Python factory called once per
     episode with the wrapped env, returning an object with ``act(obs, info) -> action`` (with
     ``workers > 1`` it must be picklable). Every (controller, belief) pair that makes sense
-    runs; the others are skipped with a note.
+    runs; the others are skipped with a note. ``env_kwargs``: options of every episode's env
+    (e.g. ``{"robot": "husky"}``, ``{"material_variation": 1.0}``), for tuning too; a tuned
+    ``params.json`` must have been tuned with the same.
     """
     if robot not in ROBOTS:
         raise ValueError(f"unknown robot {robot!r}; allowed: {list(ROBOTS)}")
+    env_kwargs = check_env_kwargs(robot, env_kwargs)
     if not 1 <= seeds <= MAX_RUNS or not 1 <= workers <= MAX_PARALLEL:
         raise ValueError(f"seeds must be in [1, {MAX_RUNS}] and workers in [1, {MAX_PARALLEL}], "
                          f"got {seeds!r}, {workers!r}")
@@ -564,7 +613,7 @@ def compare(robot: str, controller: Any, beliefs: str | Sequence[str],
     # build one env per mode first: a bad source fails here, before any episode runs
     classes = {}
     for m in modes:
-        env = _make_env(robot, next(iter(specs.values())), m, okw)
+        env = _make_env(robot, next(iter(specs.values())), m, okw, env_kwargs=env_kwargs)
         w = find_belief(env)
         classes[m.label] = tuple(w.belief_classes) if w is not None else ()
         env.close()
@@ -574,16 +623,21 @@ def compare(robot: str, controller: Any, beliefs: str | Sequence[str],
                                tune_seeds, out, workers=workers, executor=executor,
                                ray_address=ray_address, max_steps=max_steps,
                                window_s=window_s, hop_s=hop_s, smoothing=smoothing,
-                               progress=progress, force=force, recheck_seeds=tune_recheck)
+                               progress=progress, force=force, recheck_seeds=tune_recheck,
+                               env_kwargs=env_kwargs)
     pairs, notes = controller_pairs(entries, modes)
     if not pairs:
         raise ValueError(f"no (controller, belief) pair to run: {'; '.join(notes)}")
     for e, m in pairs:
         if e.spec is not None:
             e.spec.check_belief(classes[m.label])
+            tuned_with = dict((e.spec.meta or {}).get("env_kwargs") or {})
+            if e.spec.meta and tuned_with != env_kwargs:
+                raise ValueError(f"controller {e.label} was tuned with env_kwargs "
+                                 f"{tuned_with}, this comparison has {env_kwargs}")
     several = len({e.label for e, _ in pairs}) > 1
     jobs = [(robot, name, spec, m, e.controller, seed_offset + s, okw, rover_mode, s == 0,
-             max_steps)
+             max_steps, env_kwargs)
             for name, spec in specs.items() for s in range(seeds) for e, m in pairs]
     labels = [e.label for name in specs for _ in range(seeds) for e, _ in pairs]
     with executor_scope(executor, workers, ray_address) as ex:

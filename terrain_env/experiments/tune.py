@@ -35,6 +35,7 @@ from terrain_env.experiments.compare import (
     _job,
     _make_env,
     _oracle_classes,
+    check_env_kwargs,
     executor_scope,
     held_out_layout,
     named_layouts,
@@ -89,9 +90,10 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def belief_classes(robot: str, layout: dict, mode: BeliefMode, okw: dict) -> tuple[str, ...]:
+def belief_classes(robot: str, layout: dict, mode: BeliefMode, okw: dict,
+                   env_kwargs: Mapping[str, Any] | None = None) -> tuple[str, ...]:
     """The classes a belief mode has on a course (one env built and closed)."""
-    env = _make_env(robot, layout, mode, okw)
+    env = _make_env(robot, layout, mode, okw, env_kwargs=env_kwargs)
     try:
         w = find_belief(env)
         return tuple(w.belief_classes) if w is not None else ()
@@ -105,10 +107,11 @@ class Objective:
     def __init__(self, robot: str, controller: str, mode: BeliefMode,
                  layouts: Mapping[str, dict], seeds: Sequence[int], okw: dict,
                  classes: Sequence[str], executor, max_steps: int | None = None,
-                 progress: bool = False):
+                 progress: bool = False, env_kwargs: Mapping[str, Any] | None = None):
         self.robot, self.controller, self.mode, self.layouts = robot, controller, mode, layouts
         self.seeds, self.okw, self.classes = list(seeds), okw, tuple(classes)
         self.executor, self.max_steps, self.progress = executor, max_steps, progress
+        self.env_kwargs = dict(env_kwargs or {})
 
     def rows(self, params: Mapping[str, float]) -> list[dict]:
         from policies.scripted.registry import ControllerSpec, get_controller
@@ -117,7 +120,8 @@ class Objective:
         spec = ControllerSpec(self.robot, self.controller, dict(params),
                               belief_classes=self.classes if uses else None)
         jobs = [(self.robot, name, lay, self.mode, spec, s, self.okw, "argmax", False,
-                 self.max_steps) for name, lay in self.layouts.items() for s in self.seeds]
+                 self.max_steps, self.env_kwargs)
+                for name, lay in self.layouts.items() for s in self.seeds]
         return self.executor.map(_job, jobs, progress="episodes" if self.progress else None)
 
     def __call__(self, params: Mapping[str, float]) -> float:
@@ -143,7 +147,8 @@ def tune(robot: str, controller: str, belief: str | Sequence,
          hop_s: float | None = None, smoothing: float = 0.0, progress: bool = True,
          force: bool = False, on_trial: Callable[[int, float], None] | None = None,
          recheck_seeds: int = 0, recheck_top: int = 1,
-         oracle_kwargs: Mapping[str, Any] | None = None) -> dict:
+         oracle_kwargs: Mapping[str, Any] | None = None,
+         env_kwargs: Mapping[str, Any] | None = None) -> dict:
     """Tune ``controller`` with ``belief`` on training seeds; returns the params document.
 
     ``constant``: the blind values to start from (the ``constant`` controller's, e.g. its own
@@ -157,7 +162,8 @@ def tune(robot: str, controller: str, belief: str | Sequence,
     ``out`` is resumed (its settings must match); ``trials`` is the total, not the number to
     add. ``oracle_kwargs``: the oracle's shape in the comparison the values are for (a
     multi-label oracle beside a multi-label classifier; see ``compare``); default: the one
-    this belief implies.
+    this belief implies. ``env_kwargs``: options of every episode's env (``robot="husky"``,
+    ``material_variation=1.0``; ``compare.check_env_kwargs``), recorded in the document.
     """
     import optuna
 
@@ -168,6 +174,7 @@ def tune(robot: str, controller: str, belief: str | Sequence,
     )
 
     cls = get_controller(robot, controller)
+    env_kwargs = check_env_kwargs(robot, env_kwargs)
     if not 1 <= trials <= MAX_TRIALS:
         raise ValueError(f"trials must be in [1, {MAX_TRIALS}], got {trials!r}")
     if not 1 <= train_seeds <= MAX_RUNS:
@@ -197,7 +204,7 @@ def tune(robot: str, controller: str, belief: str | Sequence,
                   if mode.is_classifier else {}, force, "force=True")
     specs = {name: held_out_layout(lay) for name, lay in named_layouts(layouts).items()}
     okw = dict(oracle_kwargs) if oracle_kwargs is not None else _oracle_classes(modes)
-    classes = belief_classes(robot, next(iter(specs.values())), mode, okw) \
+    classes = belief_classes(robot, next(iter(specs.values())), mode, okw, env_kwargs) \
         if cls.uses_belief else ()
     space = cls.space(classes)
     materials = sorted({m for s in specs.values() for m in _materials(s)})
@@ -215,6 +222,8 @@ def tune(robot: str, controller: str, belief: str | Sequence,
                 os.path.abspath(mode.source), "belief_classes": list(classes),
                 "layouts": list(specs), "train_seeds": [seeds[0], seeds[-1]], "seed": seed,
                 "sampler": sampler, "trials": trials, "space": space.names}
+    if env_kwargs:  # only when set: studies tuned without them resume as they were
+        settings["env_kwargs"] = env_kwargs
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     storage = f"sqlite:///{(out / STUDY).resolve()}"
     study = optuna.create_study(study_name="tune", storage=storage, direction="maximize",
@@ -239,7 +248,7 @@ def tune(robot: str, controller: str, belief: str | Sequence,
     done = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
     with executor_scope(executor, workers, ray_address) as ex:
         objective = Objective(robot, controller, mode, specs, seeds, okw, classes, ex,
-                              max_steps)
+                              max_steps, env_kwargs=env_kwargs)
         from tqdm import tqdm
 
         bar = tqdm(total=trials, initial=min(done, trials), desc=f"tune {controller}/"
@@ -307,7 +316,8 @@ def _recheck(complete: list, n_seeds: int, top: int, has_blind: bool, seeds: Seq
                              "kept": complete[0].number, "scores": {}}
     checker = Objective(objective.robot, objective.controller, objective.mode,
                         objective.layouts, extra, objective.okw, objective.classes,
-                        objective.executor, objective.max_steps)
+                        objective.executor, objective.max_steps,
+                        env_kwargs=objective.env_kwargs)
     n_t, n_r = len(seeds), len(extra)
     scores, returns = {}, {}
     for t in finalists:
