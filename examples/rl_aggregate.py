@@ -330,7 +330,10 @@ def markdown(runs: dict[str, list[Run]], rows: list[Row], n_resamples: int, seed
             r = by_scope[(k, OVER)]
             t = _interval(r.gap, r.t_low, r.t_high).split(" ", 1)[1]
             b = _interval(r.gap, r.boot_low, r.boot_high).split(" ", 1)[1]
-            share = "—" if k == ORACLE else _interval(r.share, r.share_low, r.share_high, False)
+            # undefined, not just unsure, where the oracle agent's own gap is not established
+            share = "—" if k == ORACLE else "— (oracle gap n.s.)" if not (
+                math.isfinite(r.share_low) and math.isfinite(r.share_high)) else \
+                _interval(r.share, r.share_low, r.share_high, False)
             lines.append(f"| {ROLE_NAMES[k]} − blind | {r.seeds} | {_num(r.gap)} | {t} | {b} | "
                          f"{r.wins} / {r.losses} / {r.seeds - r.wins - r.losses} | {share} |")
     return "\n".join(lines) + "\n"

@@ -125,6 +125,9 @@ def test_share_undefined_without_an_oracle_gap(agg, tmp_path) -> None:
         ("classifier", "over seeds")]
     assert c.share == pytest.approx(0.5 / (1 / 3))
     assert math.isnan(c.share_low) and math.isnan(c.share_high)
+    loaded = agg.load_runs(runs)
+    table = agg.markdown(loaded, agg.aggregate(loaded), 2000, 0)
+    assert "| — (oracle gap n.s.) |" in table and "1.50 [—]" not in table
 
 
 def test_refuses_one_training_seed(agg, tmp_path) -> None:
