@@ -49,8 +49,26 @@ def _check_fit_input(features: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, n
     return F, y
 
 
-class GaussianNovelty:
+class _Saved:
+    """The fitted arrays ``STATE_KEYS`` as a dict of arrays and back (saved beside a model)."""
+
+    STATE_KEYS: tuple[str, ...] = ()
+
+    def state(self) -> dict[str, np.ndarray]:
+        return {k: getattr(self, k) for k in self.STATE_KEYS}
+
+    @classmethod
+    def from_state(cls, state: dict[str, np.ndarray]):
+        g = cls()
+        for k, v in state.items():
+            setattr(g, k, np.asarray(v, np.float64))
+        return g
+
+
+class GaussianNovelty(_Saved):
     """Smallest Mahalanobis distance to a class mean under one shared covariance."""
+
+    STATE_KEYS = ("mean_", "scale_", "centres_", "precision_")
 
     def fit(self, features: np.ndarray, y: np.ndarray) -> GaussianNovelty:
         from sklearn.covariance import LedoitWolf
@@ -75,18 +93,9 @@ class GaussianNovelty:
         m = ((Z[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2)
         return np.sqrt(m.min(axis=1))
 
-    def state(self) -> dict[str, np.ndarray]:
-        return {k: getattr(self, k) for k in ("mean_", "scale_", "centres_", "precision_")}
-
-    @classmethod
-    def from_state(cls, state: dict[str, np.ndarray]) -> GaussianNovelty:
-        g = cls()
-        for k, v in state.items():
-            setattr(g, k, np.asarray(v, np.float64))
-        return g
 
 
-class ClassGaussianNovelty:
+class ClassGaussianNovelty(_Saved):
     """Smallest negative log density over per-class Gaussians, each with its own shrunk
     (Ledoit-Wolf) covariance: ``min_c (z - m_c)' P_c (z - m_c) + log det S_c``.
 
@@ -95,6 +104,8 @@ class ClassGaussianNovelty:
     with fewer than 2 windows cannot have a covariance: a ValueError; a singular one (fewer
     windows than features, no shrinkage) is floored at 1e-3 of its mean variance.
     """
+
+    STATE_KEYS = ("mean_", "scale_", "centres_", "whiten_", "logdet_")
 
     def fit(self, features: np.ndarray, y: np.ndarray) -> ClassGaussianNovelty:
         from sklearn.covariance import LedoitWolf
@@ -132,16 +143,6 @@ class ClassGaussianNovelty:
     def score(self, features: np.ndarray) -> np.ndarray:
         return self.class_scores(features).min(axis=1)
 
-    def state(self) -> dict[str, np.ndarray]:
-        return {k: getattr(self, k) for k in ("mean_", "scale_", "centres_", "whiten_",
-                                              "logdet_")}
-
-    @classmethod
-    def from_state(cls, state: dict[str, np.ndarray]) -> ClassGaussianNovelty:
-        g = cls()
-        for k, v in state.items():
-            setattr(g, k, np.asarray(v, np.float64))
-        return g
 
 
 class WindowSpectralScorer:
@@ -225,9 +226,8 @@ def _spectral_class_score(w, spec, edges, mean, scale, centres, whiten_t, logdet
 #: the fitted feature-space model of each novelty method that has one, and its state keys
 NOVELTY_MODELS: dict[str, type] = {"class-gaussian": ClassGaussianNovelty,
                                    "mahalanobis": GaussianNovelty}
-NOVELTY_STATE_KEYS: dict[str, tuple[str, ...]] = {
-    "class-gaussian": ("mean_", "scale_", "centres_", "whiten_", "logdet_"),
-    "mahalanobis": ("mean_", "scale_", "centres_", "precision_")}
+NOVELTY_STATE_KEYS: dict[str, tuple[str, ...]] = {name: m.STATE_KEYS
+                                                   for name, m in NOVELTY_MODELS.items()}
 
 
 def spectral_features(X: np.ndarray, n_bands: int = 8) -> np.ndarray:
