@@ -148,23 +148,29 @@ def test_bad_input_is_refused_before_any_simulation(change, match, made_up_root,
     assert not (tmp_path / "out" / "sim2real.md").exists()
 
 
+def _first_drive(root, tmp_path, monkeypatch, materials) -> tuple:
+    """The job of the first simulated drive of a sim2real with ``materials`` (stopped there)."""
+    seen = []
+
+    def stop(job):
+        seen.append(job)
+        raise RuntimeError("stop after the first drive")
+
+    monkeypatch.setattr(s2r, "_drive", stop)
+    with pytest.raises(RuntimeError, match="stop after"):
+        s2r.sim2real("husky", root, tmp_path / "out", methods="rf-tdf",
+                     classes=["ICE", "ASPHALT"], materials=materials, seconds=2.5, speeds=1,
+                     runs=1, log=lambda s: None)
+    assert len(seen) == 1
+    return seen[0]
+
+
 def test_fitted_materials_are_the_ones_driven(made_up_root, tmp_path, monkeypatch) -> None:
     rough = cal.apply_params(get_material("ice"), {"roughness_rms_m": 0.002})
     path = tmp_path / "materials.json"
     path.write_text(json.dumps({"format": cal.FORMAT, "robot": "husky",
                                 "materials": {"ice": cal.material_to_json(rough)}}))
-    seen = []
-
-    def stop(job):
-        seen.append(job[1])
-        raise RuntimeError("stop after the first drive")
-
-    monkeypatch.setattr(s2r, "_drive", stop)
-    with pytest.raises(RuntimeError, match="stop after"):
-        s2r.sim2real("husky", made_up_root, tmp_path / "out", methods="rf-tdf",
-                     classes=["ICE", "ASPHALT"], materials=path, seconds=2.5, speeds=1, runs=1,
-                     log=lambda s: None)
-    assert seen == [rough]
+    assert _first_drive(made_up_root, tmp_path, monkeypatch, path)[1] == rough
 
 
 def test_a_fitted_vibration_model_is_the_one_driven(made_up_root, tmp_path, monkeypatch) -> None:
@@ -174,18 +180,7 @@ def test_a_fitted_vibration_model_is_the_one_driven(made_up_root, tmp_path, monk
     path = tmp_path / "materials.json"
     path.write_text(json.dumps({"format": cal.FORMAT, "robot": "husky", "materials": {},
                                 "vibration": vib.to_dict()}))
-    seen = []
-
-    def stop(job):
-        seen.append(job[-1])
-        raise RuntimeError("stop after the first drive")
-
-    monkeypatch.setattr(s2r, "_drive", stop)
-    with pytest.raises(RuntimeError, match="stop after"):
-        s2r.sim2real("husky", made_up_root, tmp_path / "out", methods="rf-tdf",
-                     classes=["ICE", "ASPHALT"], materials=path, seconds=2.5, speeds=1, runs=1,
-                     log=lambda s: None)
-    assert seen == [vib]
+    assert _first_drive(made_up_root, tmp_path, monkeypatch, path)[-1] == vib
     path.write_text(json.dumps({"format": cal.FORMAT, "robot": "husky", "materials": {},
                                 "vibration": {**vib.to_dict(), "damping_ratio": 9.0}}))
     with pytest.raises(ValueError, match="vibration entry does not load .*damping_ratio"):

@@ -85,8 +85,6 @@ def run(args: argparse.Namespace) -> Outcome:
     if args.vibration:
         return _run_vibration(args)
     from terrain_env.experiments.calibrate import (
-        CHECK_SEED0,
-        DRIVE_SEED0,
         calibrate,
         calibrate_paths,
         check_calibration,
@@ -107,15 +105,10 @@ def run(args: argparse.Namespace) -> Outcome:
         print(f"{cls:<11} {r['material']:<11} distance {r['distance_before']:.3f} -> "
               f"{r['distance_after']:.3f} (check seeds {r['check_before']:.3f} -> "
               f"{r['check_after']:.3f})")
-    out = Path(args.out)
-    n = max(len(r["speeds"]) for r in doc["classes"].values())
-    return Outcome({"seed": args.seed, "drives": range(DRIVE_SEED0, DRIVE_SEED0 + n),
-                    "check": range(CHECK_SEED0, CHECK_SEED0 + n)},
-                   written_since(out, began), out)
+    return _outcome(args, doc, began)
 
 
 def _run_vibration(args: argparse.Namespace) -> Outcome:
-    from terrain_env.experiments.calibrate import CHECK_SEED0, DRIVE_SEED0
     from terrain_env.experiments.calibrate_vibration import fit_vibration, vibration_paths
 
     check_paths(args, vibration_paths(args.out), {"--root": args.root},
@@ -131,6 +124,13 @@ def _run_vibration(args: argparse.Namespace) -> Outcome:
               f"{r['impact_bandwidth_hz']:<5.3g} Hz, distance "
               f"{r['distance_before']:.3f} -> {r['distance_after']:.3f} (check seeds "
               f"{r['check_distance_before']:.3f} -> {r['check_distance_after']:.3f})")
+    return _outcome(args, doc, began)
+
+
+def _outcome(args: argparse.Namespace, doc: dict, began: float) -> Outcome:
+    """The run record of either fit: its seed, drive and check seeds, the files written."""
+    from terrain_env.experiments.calibrate import CHECK_SEED0, DRIVE_SEED0
+
     out = Path(args.out)
     n = max(len(r["speeds"]) for r in doc["classes"].values())
     return Outcome({"seed": args.seed, "drives": range(DRIVE_SEED0, DRIVE_SEED0 + n),

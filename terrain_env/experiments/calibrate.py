@@ -384,13 +384,13 @@ def _score(sim: Mapping[str, float] | None, real: Mapping[str, float]) -> float:
 
 
 # -- the command --------------------------------------------------------------------------------
-def calibrate_paths(out: str | os.PathLike) -> list[Output]:
+def calibrate_paths(out: str | os.PathLike, report: str = "calibration.md") -> list[Output]:
+    """What ``calibrate-sim`` writes: the folder, ``materials.json`` and the ``report``."""
     out = Path(out)
     return [Output(out, "folder", "--out"),
             Output(out / "materials.json", "json", "written by calibrate-sim in --out",
                    named=False, keys=("format", "materials")),
-            Output(out / "calibration.md", "text", "written by calibrate-sim in --out",
-                   named=False)]
+            Output(out / report, "text", "written by calibrate-sim in --out", named=False)]
 
 
 @dataclasses.dataclass

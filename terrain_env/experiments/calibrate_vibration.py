@@ -145,12 +145,7 @@ def real_std_table(target: Mapping) -> dict[str, float]:
 
 # -- the command --------------------------------------------------------------------------------
 def vibration_paths(out: str | os.PathLike) -> list[Output]:
-    out = Path(out)
-    return [Output(out, "folder", "--out"),
-            Output(out / "materials.json", "json", "written by calibrate-sim in --out",
-                   named=False, keys=("format", "materials")),
-            Output(out / "vibration.md", "text", "written by calibrate-sim in --out",
-                   named=False)]
+    return cal.calibrate_paths(out, "vibration.md")
 
 
 def fit_vibration(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
