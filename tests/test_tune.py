@@ -67,6 +67,38 @@ def test_space_errors_name_the_key() -> None:
         get_controller("rover", "fast")
 
 
+def test_rover_speeds_end_at_the_robots_top_speed(tmp_path: Path) -> None:
+    """The Husky (1 m/s) is not tuned over speeds its drive would clip; defaults from the
+    Jackal's table are brought inside; values for a faster robot are refused, named."""
+    from terrain_env.envs import RoverEnv
+    from terrain_env.experiments.compare import top_speed
+
+    assert top_speed("rover", {"robot": "husky"}) == 1.0
+    assert top_speed("rover", {}) == 2.0 and top_speed("quadruped", {}) is None
+    classes = ("concrete", "sand", "unknown")
+    for name in ("constant", "scheduler", "reactive"):
+        cls = get_controller("rover", name)
+        cl = classes if cls.uses_belief else ()
+        space = cls.space(cl, top_speed=1.0)
+        speeds = [p for p in space.params if "speed" in p.name or p.name.startswith("v_")]
+        assert speeds and all(p.high == 1.0 for p in speeds), name
+        assert space.contains(cls.default_params(cl, ["concrete", "grass"], 1.0)), name
+        wide = {p.name: p.high for p in cls.space(cl).params}
+        assert all(wide[p.name] == 2.0 for p in speeds), name
+    with pytest.raises(ValueError, match="top_speed must be in"):
+        get_controller("rover", "constant").space(top_speed=5.0)
+    doc = _tune(tmp_path, "t", "constant", "none", 2, env_kwargs={"robot": "husky"})
+    assert 0.2 <= doc["params"]["speed"] <= 1.0
+    env = RoverEnv(layout=LAY, robot="husky")
+    try:
+        with pytest.raises(ValueError, match=r"more than this robot's top speed \(1 m/s\).*"
+                                             r"'speed' must be a number in \[0.2, 1\]"):
+            ControllerSpec("rover", "constant", {"speed": 1.5})(env)
+        assert ControllerSpec("rover", "constant", {"speed": 0.9})(env) is not None
+    finally:
+        env.close()
+
+
 # -- seed blocks -------------------------------------------------------------------------------
 def test_seed_blocks() -> None:
     assert block_of(0) == "train" and block_of(10_000) == "selection"

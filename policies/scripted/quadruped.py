@@ -122,12 +122,13 @@ class ConstantGait(TunableController):
     doc = "one gait setting (speed factor, step height, step frequency) for the whole course"
 
     @classmethod
-    def space(cls, classes: Sequence[str] = ()) -> ParamSpace:
+    def space(cls, classes: Sequence[str] = (), top_speed: float | None = None) -> ParamSpace:
         return ParamSpace(tuple(_gait_params("", "whole course")))
 
     @classmethod
     def default_params(cls, classes: Sequence[str] = (),
-                       materials: Sequence[str] | None = None) -> dict[str, float]:
+                       materials: Sequence[str] | None = None,
+                       top_speed: float | None = None) -> dict[str, float]:
         return _table_setting(json.loads(GAIT_TABLE.read_text())["blind"])
 
     @classmethod
@@ -161,7 +162,7 @@ class TunedGaitScheduler(TunableController):
         return conds
 
     @classmethod
-    def space(cls, classes: Sequence[str] = ()) -> ParamSpace:
+    def space(cls, classes: Sequence[str] = (), top_speed: float | None = None) -> ParamSpace:
         ps = [p for c in cls._conditions(classes) for p in _gait_params(f"{c}.", c)]
         ps += _gait_params("blind.", "before the first belief")
         if UNKNOWN in classes:
@@ -170,7 +171,8 @@ class TunedGaitScheduler(TunableController):
 
     @classmethod
     def default_params(cls, classes: Sequence[str] = (),
-                       materials: Sequence[str] | None = None) -> dict[str, float]:
+                       materials: Sequence[str] | None = None,
+                       top_speed: float | None = None) -> dict[str, float]:
         table = json.loads(GAIT_TABLE.read_text())
         out: dict[str, float] = {}
         for c in cls._conditions(classes):

@@ -38,7 +38,14 @@ from policies.scripted.quadruped import (
     GaitSetting,
     _table_setting,
 )
-from policies.scripted.rover import SPEED_LOW, _drive, blind_speed, load_speed_table
+from policies.scripted.rover import (
+    SPEED_LOW,
+    _drive,
+    blind_speed,
+    clip_speed,
+    load_speed_table,
+    top_of,
+)
 from policies.scripted.space import Param, ParamSpace, TunableController
 from terrain_env.robots.rover import MAX_SPEED
 
@@ -139,10 +146,11 @@ class RoverReactive(TunableController):
     doc = "speed from its own filtered vibration, roughness and load signals (blind)"
 
     @classmethod
-    def space(cls, classes: Sequence[str] = ()) -> ParamSpace:
+    def space(cls, classes: Sequence[str] = (), top_speed: float | None = None) -> ParamSpace:
+        top = top_of(top_speed)
         return ParamSpace((
-            Param("v_max", SPEED_LOW, MAX_SPEED, doc="speed on smooth, easy ground, m/s"),
-            Param("v_min", SPEED_LOW, MAX_SPEED,
+            Param("v_max", SPEED_LOW, top, doc="speed on smooth, easy ground, m/s"),
+            Param("v_min", SPEED_LOW, top,
                   doc="slowest speed, m/s (taken as v_max when above it)"),
             Param("k_vib", 0.0, GAIN_MAX, doc="m/s off per unit vibration index "
                                               f"(acc RMS / {VIB_REF:g} m/s^2)"),
@@ -156,7 +164,8 @@ class RoverReactive(TunableController):
 
     @classmethod
     def default_params(cls, classes: Sequence[str] = (),
-                       materials: Sequence[str] | None = None) -> dict[str, float]:
+                       materials: Sequence[str] | None = None,
+                       top_speed: float | None = None) -> dict[str, float]:
         """Hand-set gains (roughness first: it separates the materials best); ``v_max`` the
         table's speed for the course's easiest material, since the law only slows down from it
         (``v_max`` at the blind speed scored 6.1 against the constant's 13.7 on
@@ -164,7 +173,7 @@ class RoverReactive(TunableController):
         table = load_speed_table()
         speeds = table["speeds"]
         known = [speeds[m] for m in (materials or ()) if m in speeds]
-        v_max = float(np.clip(max(known) if known else MAX_SPEED, SPEED_LOW, MAX_SPEED))
+        v_max = clip_speed(max(known) if known else MAX_SPEED, top_speed)
         v_min = float(np.clip(min(blind_speed(table, materials), STALL_SPEED), SPEED_LOW, v_max))
         return {"v_max": v_max, "v_min": v_min, "k_vib": 0.4, "k_rough": 2.0, "k_load": 0.4,
                 "tau": 0.3}
@@ -284,7 +293,7 @@ class QuadrupedReactive(TunableController):
     doc = "base gait slowed and lifted by its own filtered rocking, slip and effort (blind)"
 
     @classmethod
-    def space(cls, classes: Sequence[str] = ()) -> ParamSpace:
+    def space(cls, classes: Sequence[str] = (), top_speed: float | None = None) -> ParamSpace:
         base = [Param(k, *GAIT_BOUNDS[k], doc=f"{GAIT_DOCS[k]} on easy ground")
                 for k in GAIT_KEYS]
         return ParamSpace((
@@ -305,7 +314,8 @@ class QuadrupedReactive(TunableController):
 
     @classmethod
     def default_params(cls, classes: Sequence[str] = (),
-                       materials: Sequence[str] | None = None) -> dict[str, float]:
+                       materials: Sequence[str] | None = None,
+                       top_speed: float | None = None) -> dict[str, float]:
         """The table's blind gait, lifted (not slowed) on rocking and slip: slowing lost on
         ``fusion2025`` (it keeps the robot on the bricks), a 2 cm per unit lift won."""
         import json

@@ -84,13 +84,28 @@ class ControllerSpec:
     def __call__(self, env) -> TunableController:
         cls = self.cls
         classes = BeliefInput(env).classes if cls.uses_belief else ()
+        top = top_speed_of(env)
         if self.params is None:
             layout = getattr(env.unwrapped, "layout", None)
-            params = cls.default_params(classes, layout.classes if layout is not None else None)
+            params = cls.default_params(classes, layout.classes if layout is not None else None,
+                                        top)
         else:
             self.check_belief(classes)
             params = dict(self.params)
-        return cls(cls.space(classes).validate(params), env)
+        space = cls.space(classes, top)
+        if top is not None and not space.contains(params) and cls.space(classes).contains(params):
+            try:
+                space.validate(params)
+            except ValueError as e:  # values for a faster robot: say so
+                raise ValueError(f"controller {self.label!r} commands more than this robot's "
+                                 f"top speed ({top:g} m/s): {e}") from None
+        return cls(space.validate(params), env)
+
+
+def top_speed_of(env) -> float | None:
+    """The env's robot's top speed (m/s), the bound of the speeds its controllers command."""
+    top = getattr(getattr(env.unwrapped, "robot", None), "max_speed", None)
+    return None if top is None else float(top)
 
 
 def params_document(spec: ControllerSpec, belief: str, **meta: Any) -> dict:

@@ -145,8 +145,23 @@ class RoverSpeedScheduler:
 SPEED_LOW = 0.2  # m/s: the slowest tuned speed (a creep still finishes a course in time)
 
 
-def _speed(name: str, doc: str) -> Param:
-    return Param(name, SPEED_LOW, MAX_SPEED, doc=doc)
+def top_of(top_speed: float | None) -> float:
+    """The upper bound of a tuned speed: the robot's top speed (None: the fastest rover's)."""
+    if top_speed is None:
+        return MAX_SPEED
+    top = float(top_speed)
+    if not SPEED_LOW < top <= MAX_SPEED:
+        raise ValueError(f"top_speed must be in ({SPEED_LOW:g}, {MAX_SPEED:g}] m/s (the "
+                         f"slowest tuned speed, the fastest rover), got {top_speed!r}")
+    return top
+
+
+def _speed(name: str, doc: str, top_speed: float | None) -> Param:
+    return Param(name, SPEED_LOW, top_of(top_speed), doc=doc)
+
+
+def clip_speed(v: float, top_speed: float | None) -> float:
+    return float(np.clip(v, SPEED_LOW, top_of(top_speed)))
 
 
 def _drive(env) -> float:
@@ -161,13 +176,14 @@ class ConstantSpeed(TunableController):
     doc = "one commanded speed for the whole course (blind, open loop)"
 
     @classmethod
-    def space(cls, classes: Sequence[str] = ()) -> ParamSpace:
-        return ParamSpace((_speed("speed", "commanded speed, m/s"),))
+    def space(cls, classes: Sequence[str] = (), top_speed: float | None = None) -> ParamSpace:
+        return ParamSpace((_speed("speed", "commanded speed, m/s", top_speed),))
 
     @classmethod
     def default_params(cls, classes: Sequence[str] = (),
-                       materials: Sequence[str] | None = None) -> dict[str, float]:
-        return {"speed": blind_speed(load_speed_table(), materials)}
+                       materials: Sequence[str] | None = None,
+                       top_speed: float | None = None) -> dict[str, float]:
+        return {"speed": clip_speed(blind_speed(load_speed_table(), materials), top_speed)}
 
     @classmethod
     def blind_params(cls, constant: Mapping[str, float],
@@ -190,14 +206,15 @@ class SpeedScheduler(TunableController):
     doc = "speed per believed class, with hysteresis and a safe speed on unknown ground"
 
     @classmethod
-    def space(cls, classes: Sequence[str] = ()) -> ParamSpace:
+    def space(cls, classes: Sequence[str] = (), top_speed: float | None = None) -> ParamSpace:
         known = [c for c in classes if c != UNKNOWN]
         if not known:
             raise ValueError("the scheduler needs a belief with at least one class; got "
                              f"{list(classes)!r} (use the constant controller when blind)")
-        ps = [_speed(f"speed.{c}", f"speed when {c} is believed, m/s") for c in known]
-        ps += [_speed("blind_speed", "speed before the first belief, m/s"),
-               _speed("safe_speed", "speed on unknown or unsure ground, m/s"),
+        ps = [_speed(f"speed.{c}", f"speed when {c} is believed, m/s", top_speed)
+              for c in known]
+        ps += [_speed("blind_speed", "speed before the first belief, m/s", top_speed),
+               _speed("safe_speed", "speed on unknown or unsure ground, m/s", top_speed),
                Param("min_confidence", 0.0, 1.0, doc="top-class share below which to go safe"),
                Param("hysteresis", 0.0, 0.5, doc="probability margin a new class needs to "
                                                   "take over")]
@@ -208,13 +225,14 @@ class SpeedScheduler(TunableController):
 
     @classmethod
     def default_params(cls, classes: Sequence[str] = (),
-                       materials: Sequence[str] | None = None) -> dict[str, float]:
+                       materials: Sequence[str] | None = None,
+                       top_speed: float | None = None) -> dict[str, float]:
         table = load_speed_table()
-        blind = blind_speed(table, materials)
+        blind = clip_speed(blind_speed(table, materials), top_speed)
         speeds = table["speeds"]
-        out = {f"speed.{c}": float(np.clip(speeds.get(c, blind), SPEED_LOW, MAX_SPEED))
+        out = {f"speed.{c}": clip_speed(speeds.get(c, blind), top_speed)
                for c in classes if c != UNKNOWN}
-        out.update(blind_speed=blind, safe_speed=float(max(min(speeds.values()), SPEED_LOW)),
+        out.update(blind_speed=blind, safe_speed=clip_speed(min(speeds.values()), top_speed),
                    min_confidence=0.0, hysteresis=0.0)
         if UNKNOWN in classes:
             out["unknown_threshold"] = 0.5

@@ -106,15 +106,19 @@ class TunableController:
     doc: ClassVar[str] = ""
 
     @classmethod
-    def space(cls, classes: Sequence[str] = ()) -> ParamSpace:
-        """The parameter box; ``classes`` are the belief's entries (belief-using controllers)."""
+    def space(cls, classes: Sequence[str] = (), top_speed: float | None = None) -> ParamSpace:
+        """The parameter box; ``classes`` are the belief's entries (belief-using controllers).
+        ``top_speed``: the robot's top speed (m/s), the upper bound of every commanded speed
+        (None: the fastest robot of the family), so a slower robot's tuner does not search
+        speeds its drive clips; controllers that command no speed ignore it."""
         raise NotImplementedError
 
     @classmethod
     def default_params(cls, classes: Sequence[str] = (),
-                       materials: Sequence[str] | None = None) -> dict[str, float]:
+                       materials: Sequence[str] | None = None,
+                       top_speed: float | None = None) -> dict[str, float]:
         """Untuned values (from the shipped tables) for a belief over ``classes`` on a course
-        of ``materials``."""
+        of ``materials``, inside ``space(classes, top_speed)``."""
         raise NotImplementedError
 
     @classmethod

@@ -40,6 +40,7 @@ from terrain_env.experiments.compare import (
     held_out_layout,
     named_layouts,
     parse_beliefs,
+    top_speed,
 )
 from terrain_env.experiments.executor import check_executor
 from terrain_env.experiments.summary import BLIND_MODES, csv_text
@@ -206,11 +207,12 @@ def tune(robot: str, controller: str, belief: str | Sequence,
     okw = dict(oracle_kwargs) if oracle_kwargs is not None else _oracle_classes(modes)
     classes = belief_classes(robot, next(iter(specs.values())), mode, okw, env_kwargs) \
         if cls.uses_belief else ()
-    space = cls.space(classes)
+    top = top_speed(robot, env_kwargs)  # a slower rover's space ends at its top speed
+    space = cls.space(classes, top)
     materials = sorted({m for s in specs.values() for m in _materials(s)})
     const_cls = get_controller(robot, "constant")
-    start = const_cls.space().validate(constant if constant is not None
-                                       else const_cls.default_params((), materials))
+    start = const_cls.space(top_speed=top).validate(
+        constant if constant is not None else const_cls.default_params((), materials, top))
     first = cls.blind_params(start, classes) if controller != "constant" else start
     if first is not None:
         first = space.validate(first)
