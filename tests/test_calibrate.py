@@ -125,7 +125,8 @@ def test_fitted_materials_replace_catalogue_names_inside_the_block(tmp_path) -> 
     layout = {"kind": "stripes", "materials": ["asphalt"], "length_m": 4.0}
     with cal.calibrated(path):
         assert get_material("asphalt") == rough
-        env = gym.make("terrain_env/Rover-v0", robot="husky", layout=layout)
+        env = gym.make("terrain_env/Rover-v0", robot="husky", layout=layout,
+                       material_variation=0.0)  # varied, it would be drawn around ``rough``
         env.reset(seed=0)
         assert env.unwrapped.arena.materials[0] == rough
         env.close()

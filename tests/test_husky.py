@@ -46,7 +46,7 @@ def _mean_speed(material: str, speed: float, seconds: float, settle_s: float) ->
 
 
 def test_husky_has_the_data_sheet_numbers():
-    env = gym.make("terrain_env/Rover-v0", robot="husky", layout="flat")
+    env = gym.make("terrain_env/Rover-v0", robot="husky", layout="flat", material_variation=0)
     env.reset(seed=0)
     u = env.unwrapped
     m = u.model

@@ -17,7 +17,9 @@ SARCEVIC = TerrainLayout.from_spec("sarcevic2023").classes
 
 
 def _make(robot: str, layout):
-    return (make_rover if robot == "rover" else make_quadruped)(layout=layout, belief=None)
+    # the catalogue's materials: the response to each ground, not to one session's draw
+    return (make_rover if robot == "rover" else make_quadruped)(layout=layout, belief=None,
+                                                                material_variation=0.0)
 
 
 def _drive(robot: str, layout, ctrl_of, steps: int, seed: int = 0):

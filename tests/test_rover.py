@@ -207,7 +207,7 @@ def test_speed_mode_is_velocity_mode_without_yaw():
 
 
 def test_small_rover_variant_runs_and_differs():
-    env = RoverEnv(layout=SHORT, robot="small")
+    env = RoverEnv(layout=SHORT, robot="small", material_variation=0.0)  # no payload
     obs, info = env.reset(seed=0)
     assert env.robot.max_speed == pytest.approx(0.6)
     assert float(env.model.body_subtreemass[env.model.body("chassis").id]) == pytest.approx(0.6)

@@ -1,4 +1,5 @@
-"""Run-to-run variability (``material_variation``): off bit for bit, deterministic under a seed."""
+"""Run-to-run variability (``material_variation``): on by default, off bit for bit with 0,
+deterministic under a seed."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ import pytest
 import terrain_env  # noqa: F401  (registers the envs)
 from terrain_env.envs.variation import (
     ACC_BIAS,
+    DEFAULT_VARIATION,
+    IMPACT_RANGE,
     MAX_VARIATION,
     MISALIGN_DEG,
     PAYLOAD_FRACTION,
@@ -48,11 +51,20 @@ def _signature(env) -> np.ndarray:
 
 
 @pytest.mark.parametrize("env_id", [ROVER, QUAD])
-def test_zero_variation_is_the_default_env(env_id):
+def test_the_default_is_the_realistic_variation_and_zero_turns_it_off(env_id):
+    assert DEFAULT_VARIATION == 1.0
     a = _rollout(env_id)
-    b = _rollout(env_id, material_variation=0.0)
+    b = _rollout(env_id, material_variation=DEFAULT_VARIATION)
     assert a.tobytes() == b.tobytes()
-    assert gym.make(env_id, material_variation=0).unwrapped.variation_draw is None
+    off = gym.make(env_id, material_variation=0).unwrapped
+    off.reset(seed=3)
+    assert off.variation_draw is None
+    assert a.tobytes() != _rollout(env_id, material_variation=0.0).tobytes()
+    # off: every reset drives the catalogue's materials
+    for m in off.arena.materials:
+        from terrain_env.terrain.materials import get_material
+
+        assert m == get_material(m.name)
 
 
 @pytest.mark.parametrize("env_id", [ROVER, QUAD])
@@ -62,11 +74,11 @@ def test_variation_is_seeded(env_id):
     assert not np.allclose(a, c)
     one, two = _rollout(env_id, material_variation=1.0), _rollout(env_id, material_variation=1.0)
     assert one.tobytes() == two.tobytes()
-    assert one.tobytes() != _rollout(env_id).tobytes()
+    assert one.tobytes() != _rollout(env_id, material_variation=0.5).tobytes()
 
 
 def test_draws_within_ranges_and_applied():
-    base = gym.make(ROVER, layout="mixed").unwrapped
+    base = gym.make(ROVER, layout="mixed", material_variation=0.0).unwrapped
     base.reset(seed=5)
     env = _varied(ROVER, 5)
     s = env.variation_draw
@@ -86,6 +98,8 @@ def test_draws_within_ranges_and_applied():
     for m, ref in zip(s.materials, base.arena.materials, strict=True):
         assert m.name == ref.name and m.labels is ref.labels
         assert m.friction != ref.friction and m.solref[0] >= min(ref.solref[0], 0.012)
+        ratio = m.impact_excitation / ref.impact_excitation
+        assert ratio != 1.0 and 1 / (1 + IMPACT_RANGE) - 1e-9 <= ratio <= 1 + IMPACT_RANGE + 1e-9
     assert env.arena.rolling_table[:-1].tolist() == [m.friction[2] for m in s.materials]
 
 

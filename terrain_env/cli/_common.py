@@ -226,9 +226,10 @@ def add_robot(p: argparse.ArgumentParser) -> None:
 
 def add_env_kwargs(p: argparse.ArgumentParser) -> None:
     p.add_argument("--env-kwargs", type=json_object, default=None, metavar="JSON",
-                   help='options of every episode\'s env, a JSON object: e.g. '
-                        '\'{"robot": "husky"}\' or \'{"material_variation": 1.0}\' '
-                        '(the env\'s keyword arguments; tuning uses them too)')
+                   help='options of every episode\'s env, a JSON object (the env\'s '
+                        'keyword arguments; tuning uses them too): e.g. \'{"robot": '
+                        '"husky"}\', or \'{"material_variation": 0}\' for no run-to-run '
+                        'variability')
 
 
 def add_seed(p: argparse.ArgumentParser, help: str = "random seed") -> None:

@@ -37,7 +37,12 @@ from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
 from terrain_env.envs.kernels import clip_finite, state_ok
-from terrain_env.envs.variation import MAX_VARIATION, VariationDraw, draw_variation
+from terrain_env.envs.variation import (
+    DEFAULT_VARIATION,
+    MAX_VARIATION,
+    VariationDraw,
+    draw_variation,
+)
 from terrain_env.robots.observation import ObservationLayout
 from terrain_env.sensors.noise import ChannelNoise
 from terrain_env.sensors.stream import SensorStream, sensor_columns
@@ -127,7 +132,7 @@ class TerrainEnv(gym.Env):
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
-        material_variation: float = 0.0,
+        material_variation: float = DEFAULT_VARIATION,
     ):
         self._episode = _NEEDS_RESET
         self.material_variation = check_real("material_variation", material_variation, 0.0,

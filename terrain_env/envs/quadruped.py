@@ -13,7 +13,7 @@ from gymnasium import spaces
 
 from terrain_env.envs.base import TerrainEnv, check_choice
 from terrain_env.envs.docs import env_docstring
-from terrain_env.envs.variation import VARIATION_DOC
+from terrain_env.envs.variation import DEFAULT_VARIATION, VARIATION_DOC
 from terrain_env.robots import quadruped as quad
 from terrain_env.robots.quadruped.constants import (
     COMMAND_CHANNELS,
@@ -64,7 +64,7 @@ class QuadrupedEnv(TerrainEnv):
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
-        material_variation: float = 0.0,
+        material_variation: float = DEFAULT_VARIATION,
     ):
         check_choice("task", task, TASKS)
         check_choice("action_mode", action_mode, quad.ACTION_MODES)

@@ -35,6 +35,11 @@ FRICTION_RANGE = 0.15
 ROLLING_RANGE = 0.5
 ROUGHNESS_RANGE = 0.3
 SOFTNESS_RANGE = 0.2
+#: lug-impact excitation (``impact_excitation``, the Husky's vibration model): 30 %. BorealTC's
+#: calibration runs spread the log of each axis's vibration level by 0.32 (acc x and y, mean
+#: over the five classes); the simulated Husky at the same speeds and seeds without this draw
+#: by 0.28, so the draw adds sqrt(0.32^2 - 0.28^2) = 0.15 (ln 1.3 / sqrt 3: ``session_spread``)
+IMPACT_RANGE = 0.3
 #: the stiffest contact time constant drawn (s): the catalogue's stiffest, so a draw never
 #: makes a contact stiffer than the physics step was sized for
 MIN_SOLREF_S = 0.012
@@ -53,19 +58,23 @@ GYRO_BIAS_DEG = 1.0
 PAYLOAD_FRACTION = 0.2
 
 
+#: the env option's default: the realistic setting (BorealTC's run-to-run spread of the Husky's
+#: vibration levels is matched by the simulated one at 1, ``examples/session_spread.py``)
+DEFAULT_VARIATION = 1.0
+
 #: the option's description in the env docstrings (and so in docs/environments.md)
-VARIATION_DOC = """``material_variation`` (float in [0, 3], default 0.0: off, the behaviour
-bit for bit without the option; 1: the realistic setting; other values scale every range):
-run-to-run variability drawn at each reset from the reset seed, at no per-step cost. Each
-material of the layout gets its friction scaled by up to 1.15x or 1/1.15x, rolling
-resistance 1.5x, texture amplitude 1.3x and softness (solref time constant, solimp width)
-1.2x; the IMU site is rotated by up to 2 degrees per axis and its accelerometer and gyro get
-a bias of up to +-0.2 m/s^2 and +-1 deg/s per axis (with ``sensor_noise`` on); the chassis or
-trunk carries a payload of 0-20 % of the robot's mass. The draws are in
-``env.variation_draw``. The ranges are priors (sources in ``terrain_env.envs.variation``),
-to be replaced by the calibration spread of ``terrain-env calibrate-sim``'s per-run
-statistics. The default stays 0.0 because the README's benchmark was measured without
-variation; it moves to 1.0 with that benchmark's rerun."""
+VARIATION_DOC = """``material_variation`` (float in [0, 3], default 1.0, the realistic setting;
+0: off, every reset on the catalogue's materials; other values scale every range): run-to-run
+variability drawn at each reset from the reset seed, at no per-step cost. Each material of the
+layout gets its friction scaled by up to 1.15x or 1/1.15x, rolling resistance 1.5x, texture
+amplitude 1.3x, softness (solref time constant, solimp width) 1.2x and the Husky's lug-impact
+excitation 1.3x; the IMU site is rotated by up to 2 degrees per axis and its accelerometer and
+gyro get a bias of up to +-0.2 m/s^2 and +-1 deg/s per axis (with ``sensor_noise`` on); the
+chassis or trunk carries a payload of 0-20 % of the robot's mass. The draws are in
+``env.variation_draw``. The ranges are priors (sources in ``terrain_env.envs.variation``);
+with them the simulated Husky's recordings on one ground differ about as much as BorealTC's
+(``examples/session_spread.py``). A varied reset rebuilds the model even with a fixed
+``texture_seed`` (the texture cache serves only unvaried resets)."""
 
 
 def _factor(rng: np.random.Generator, r: float, s: float) -> float:
@@ -73,18 +82,21 @@ def _factor(rng: np.random.Generator, r: float, s: float) -> float:
 
 
 def vary_material(m: TerrainMaterial, rng: np.random.Generator, s: float) -> TerrainMaterial:
-    """A copy of ``m`` with friction, rolling resistance, texture amplitude and softness
-    scaled by one draw each (the same name and labels: it is still the same material)."""
+    """A copy of ``m`` with friction, rolling resistance, texture amplitude, softness and
+    lug-impact excitation scaled by one draw each (the same name and labels: it is still the
+    same material)."""
     f, roll = _factor(rng, FRICTION_RANGE, s), _factor(rng, ROLLING_RANGE, s)
     rough, soft, width = (_factor(rng, ROUGHNESS_RANGE, s), _factor(rng, SOFTNESS_RANGE, s),
                           _factor(rng, SOFTNESS_RANGE, s))
+    impact = _factor(rng, IMPACT_RANGE, s)
     slide, spin, rolling = m.friction
     tau, damp = m.solref
     dmin, dmax, w = m.solimp
     return dataclasses.replace(
         m, friction=(slide * f, spin * f, rolling * roll),
         solref=(max(tau * soft, min(tau, MIN_SOLREF_S)), damp),
-        solimp=(dmin, dmax, w * width), roughness_rms_m=m.roughness_rms_m * rough)
+        solimp=(dmin, dmax, w * width), roughness_rms_m=m.roughness_rms_m * rough,
+        impact_excitation=min(m.impact_excitation * impact, 100.0))  # the field's bound
 
 
 @dataclass(frozen=True)

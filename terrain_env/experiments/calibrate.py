@@ -363,7 +363,8 @@ def _drive(job: tuple) -> dict[str, float] | None:
 
     with calibrated({material.name: material}):
         try:
-            rec = record_session("rover", material.name, speed, seconds, seed, variant=robot)
+            rec = record_session("rover", material.name, speed, seconds, seed, variant=robot,
+                                 material_variation=0.0)
             return statistics(rec["sensors"], rec["_channels"], rec["_rate"])
         except ValueError:
             return None

@@ -105,7 +105,8 @@ def _record(job: tuple) -> dict | None:
 
     with cal.calibrated({material.name: material}), robot_vibration(robot, vibration):
         try:
-            rec = record_session("rover", material.name, speed, seconds, seed, variant=robot)
+            rec = record_session("rover", material.name, speed, seconds, seed, variant=robot,
+                                 material_variation=0.0)
         except ValueError:
             return None
     return {"x": rec["sensors"], "channels": list(rec["_channels"]), "rate": rec["_rate"],

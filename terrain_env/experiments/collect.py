@@ -126,14 +126,16 @@ def check_collection(robot: str, speeds: Sequence[float], runs: int, seconds: fl
     return values
 
 
-def _make_env(robot: str, layout: TerrainLayout, variant: str | None = None):
+def _make_env(robot: str, layout: TerrainLayout, variant: str | None = None,
+              material_variation: float | None = None):
+    kw = {} if material_variation is None else {"material_variation": material_variation}
     if robot == "rover":
         from terrain_env.envs.rover import RoverEnv
 
-        return RoverEnv(layout=layout, robot=variant or "jackal")
+        return RoverEnv(layout=layout, robot=variant or "jackal", **kw)
     from terrain_env.envs.quadruped import QuadrupedEnv
 
-    return QuadrupedEnv(layout=layout, action_mode="gait")
+    return QuadrupedEnv(layout=layout, action_mode="gait", **kw)
 
 
 def _quadruped_action(motion: str, speed: float, t: float, gait: dict[str, float] | None = None
@@ -160,7 +162,8 @@ def _quadruped_action(motion: str, speed: float, t: float, gait: dict[str, float
 
 
 def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, seed: int,
-               motion: str = "forward", variant: str | None = None, gait=None) -> dict:
+               motion: str = "forward", variant: str | None = None, gait=None,
+               material_variation: float | None = None) -> dict:
     """One scripted run; returns a dataset run dict (see ``classifiers.data``).
 
     ``variant``: the rover model (``"jackal"``, ``"small"``); ignored for the quadruped.
@@ -169,13 +172,15 @@ def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, 
     scheduler scales the task's command), the run's ``speed`` attribute and command column
     hold that driven speed, and its attributes add ``gait`` (the setting) and
     ``commanded_speed`` (``speed``).
+    ``material_variation``: the env's run-to-run variability, drawn from ``seed`` (None: the
+    env's default, the realistic setting; 0: none).
     """
     setting = check_gait(robot, gait)
     if setting is not None and setting["speed_factor"] * speed > max_speed(robot) + 1e-9:
         raise ValueError(f"speed {speed!r} at gait speed_factor {setting['speed_factor']:g} "
                          f"drives faster than {max_speed(robot):g} m/s, the quadruped's top "
                          f"speed")
-    env = _make_env(robot, layout, variant)
+    env = _make_env(robot, layout, variant, material_variation)
     env.reset(seed=seed)
     classes = layout.classes
     sensors, terrain, labels, command = [], [], [], []

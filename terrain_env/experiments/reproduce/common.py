@@ -48,14 +48,17 @@ def single_material_layout(material: str, length_m: float, width_m: float = 4.0)
 
 
 def record_session(robot: str, material: str, speed: float, seconds: float, seed: int,
-                   motion: str = "forward", variant: str | None = None) -> dict:
-    """One run on a single material; the stripe is long and wide enough for ``seconds``."""
+                   motion: str = "forward", variant: str | None = None,
+                   material_variation: float | None = None) -> dict:
+    """One run on a single material; the stripe is long and wide enough for ``seconds``;
+    ``material_variation``: the env's run-to-run variability (None: the env's default)."""
     from terrain_env.experiments.collect import SETTLE_S, record_run
 
     length = max(4.0, abs(speed) * (seconds + SETTLE_S) * 1.3 + 2.0)
     width = 4.0 if motion == "forward" else max(8.0, 0.6 * length)
     lay = single_material_layout(material, length, width)
-    rec = record_run(robot, lay, float(speed), seconds + SETTLE_S, seed, motion, variant)
+    rec = record_run(robot, lay, float(speed), seconds + SETTLE_S, seed, motion, variant,
+                     material_variation=material_variation)
     rec["terrain"] = np.zeros(len(rec["terrain"]), np.int32)  # index into [material]
     return rec
 
