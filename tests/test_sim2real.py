@@ -74,7 +74,7 @@ def test_a_tiny_run_writes_every_file_and_the_model_runs_in_the_loop(made_up_roo
 
 
 def test_a_simulated_drive_is_held_as_the_real_logs_are() -> None:
-    job = ("husky", get_material("asphalt"), 0.3, 1.0, 0, s2r.IMU + s2r.MOTOR, 6.5, None)
+    job = ("husky", get_material("asphalt"), 0.3, 1.0, 0, s2r.IMU + s2r.MOTOR, 6.5, None, 1.0)
     res = s2r._drive(job)
     x = res["x"]
     assert x.shape == (100, 10) and x.dtype == np.float32  # 1 s at 100 Hz
@@ -120,6 +120,7 @@ def _fitted_materials(path: Path, robot: str = "husky", split: dict | None = Non
     ({"channels": "imu+mag"}, "channels must be one of"),
     ({"seconds": 1.0}, "seconds must be in"),
     ({"runs": 0}, "runs per speed must be"),
+    ({"variation": 4.0}, "variation must be"),
     ({"materials": "/no/such.json"}, "no such file"),
     ({"materials": "JACKAL"}, "fitted for the 'jackal'"),
     ({"materials": "OTHER_SPLIT"}, "its calibration split of ICE differs"),
@@ -148,7 +149,7 @@ def test_bad_input_is_refused_before_any_simulation(change, match, made_up_root,
     assert not (tmp_path / "out" / "sim2real.md").exists()
 
 
-def _first_drive(root, tmp_path, monkeypatch, materials) -> tuple:
+def _first_drive(root, tmp_path, monkeypatch, materials, **kw) -> tuple:
     """The job of the first simulated drive of a sim2real with ``materials`` (stopped there)."""
     seen = []
 
@@ -160,7 +161,7 @@ def _first_drive(root, tmp_path, monkeypatch, materials) -> tuple:
     with pytest.raises(RuntimeError, match="stop after"):
         s2r.sim2real("husky", root, tmp_path / "out", methods="rf-tdf",
                      classes=["ICE", "ASPHALT"], materials=materials, seconds=2.5, speeds=1,
-                     runs=1, log=lambda s: None)
+                     runs=1, log=lambda s: None, **kw)
     assert len(seen) == 1
     return seen[0]
 
@@ -180,11 +181,22 @@ def test_a_fitted_vibration_model_is_the_one_driven(made_up_root, tmp_path, monk
     path = tmp_path / "materials.json"
     path.write_text(json.dumps({"format": cal.FORMAT, "robot": "husky", "materials": {},
                                 "vibration": vib.to_dict()}))
-    assert _first_drive(made_up_root, tmp_path, monkeypatch, path)[-1] == vib
+    assert _first_drive(made_up_root, tmp_path, monkeypatch, path)[-2] == vib
     path.write_text(json.dumps({"format": cal.FORMAT, "robot": "husky", "materials": {},
                                 "vibration": {**vib.to_dict(), "damping_ratio": 9.0}}))
     with pytest.raises(ValueError, match="vibration entry does not load .*damping_ratio"):
         s2r.check_sim2real("husky", "borealtc", made_up_root, "rf-tdf", materials=path)
+
+
+def test_drives_vary_as_asked(made_up_root, tmp_path, monkeypatch) -> None:
+    """The drives get the env's realistic variation unless told otherwise; with it, two seeds
+    on one ground differ in their draws, without it they drive the material as it is."""
+    assert _first_drive(made_up_root, tmp_path, monkeypatch, None)[-1] == 1.0
+    assert _first_drive(made_up_root, tmp_path, monkeypatch, None, variation=0)[-1] == 0.0
+    monkeypatch.undo()  # the real drives
+    job = ("husky", get_material("ice"), 0.3, 1.0, 0, s2r.IMU, 6.5, None)
+    a, b, c = (s2r._drive(job + (v,))["x"] for v in (1.0, 1.0, 0.0))
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
 
 
 @pytest.mark.skipif(not BOREALTC.is_dir(), reason="BorealTC is not at ../shared/data/borealtc")

@@ -73,6 +73,9 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                    help="parallel drives (local processes)")
     p.add_argument("--seed", type=seed_int, default=0, metavar="N",
                    help="the classifiers' random_state")
+    p.add_argument("--variation", type=float, default=None, metavar="S",
+                   help="the drives' material_variation, run-to-run variability in [0, 3] "
+                        "(default: the env's, 1.0; 0: none)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     add_force(p)
 
@@ -93,7 +96,8 @@ def run(args: argparse.Namespace) -> Outcome:
     methods = _methods(args.methods)
     plan = check_sim2real(args.robot, args.dataset, args.root, methods, args.classes,
                           args.mapping, args.materials, args.channels, args.seconds,
-                          args.speeds, args.runs_per_speed, args.workers, args.seed)
+                          args.speeds, args.runs_per_speed, args.workers, args.seed,
+                          args.variation)
     check_paths(args, sim2real_paths(args.out, list(plan.methods)),
                 {"--root": args.root, "--materials": args.materials}, record_beside=args.out,
                 folder=True)
@@ -102,7 +106,7 @@ def run(args: argparse.Namespace) -> Outcome:
                    classes=args.classes, mapping=args.mapping, materials=args.materials,
                    channels=args.channels, seconds=args.seconds, speeds=args.speeds,
                    runs=args.runs_per_speed, workers=args.workers, seed=args.seed,
-                   force=args.force)
+                   variation=args.variation, force=args.force)
     print((Path(args.out) / "sim2real.md").read_text())
     out = Path(args.out)
     n = len(doc["drives"]["train"])

@@ -80,6 +80,8 @@ class Plan:
     #: the robot's fitted chassis vibration (a ``calibrate-sim --vibration`` materials.json);
     #: None: the robot's own
     vibration: ChassisVibration | None = None
+    #: the drives' ``material_variation`` (run-to-run variability; 0: none)
+    variation: float = 1.0
 
 
 def parse_methods(methods: str | Sequence[str] | Mapping[str, dict], channel_set: str
@@ -122,9 +124,12 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
                    mapping: str | Mapping[str, str] | None = None,
                    materials: str | os.PathLike | None = None, channels: str = "imu",
                    seconds: float = 20.0, speeds: int = 4, runs: int = 2, workers: int = 1,
-                   seed: int = 0) -> Plan:
-    """Every input checked, each bad one a ValueError naming it (no data read, nothing run)."""
+                   seed: int = 0, variation: float | None = None) -> Plan:
+    """Every input checked, each bad one a ValueError naming it (no data read, nothing run).
+    ``variation``: the drives' ``material_variation`` (None: the env's default)."""
     from classifiers.borealtc import PAPER_WINDOW_S
+    from terrain_env.envs.variation import DEFAULT_VARIATION, MAX_VARIATION
+    from terrain_env.utils.checks import check_real
     from terrain_env.utils.limits import MAX_PARALLEL, MAX_RUN_S, MAX_RUNS, MAX_SEED
     from terrain_env.utils.seeds import check_block
 
@@ -142,6 +147,8 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
     _whole("runs per speed", runs, 1, MAX_RUNS)
     _whole("workers", workers, 1, MAX_PARALLEL)
     _whole("seed", seed, 0, MAX_SEED)
+    variation = check_real("variation", DEFAULT_VARIATION if variation is None else variation,
+                           0.0, hi=MAX_VARIATION)
     n = len(names) * speeds * runs
     check_block(TRAIN_SEED0, n, "train", "training drive seeds")
     check_block(TEST_SEED0, n, "report", "test drive seeds")
@@ -161,7 +168,8 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
 
         vibration = load_vibration(path)
     return Plan(robot, root, names, table, plan_methods,
-                IMU + (MOTOR if channels == "imu+motor" else ()), path, fitted, vibration)
+                IMU + (MOTOR if channels == "imu+motor" else ()), path, fitted, vibration,
+                float(variation))
 
 
 def sim2real_paths(out: str | os.PathLike, methods: Sequence[str]) -> list[Output]:
@@ -258,7 +266,7 @@ def _drive(job: tuple) -> dict:
     """One simulated drive as the real logs would hold it: ``{"x": [n, C] at RATE_HZ or None,
     "termination": ...}``. Module-level for the executors; the material travels with the job
     and is put in place here (so fitted materials reach worker processes)."""
-    robot, material, speed, seconds, seed, channels, motor_rate, vibration = job
+    robot, material, speed, seconds, seed, channels, motor_rate, vibration, variation = job
     from terrain_env.experiments.reproduce.common import record_session
     from terrain_env.robots.rover.model import get_rover, robot_vibration
 
@@ -266,7 +274,8 @@ def _drive(job: tuple) -> dict:
         vibration = get_rover(robot).vibration
     with cal.calibrated({material.name: material}), robot_vibration(robot, vibration):
         try:
-            rec = record_session("rover", material.name, speed, seconds, seed, variant=robot)
+            rec = record_session("rover", material.name, speed, seconds, seed, variant=robot,
+                                 material_variation=variation)
         except ValueError as e:
             return {"x": None, "termination": f"failed: {e}"}
     names = list(rec["_channels"])
@@ -285,7 +294,7 @@ def _jobs(plan: Plan, mats: Mapping[str, TerrainMaterial], speeds: Mapping[str, 
         for v in speeds[c]:
             for _ in range(runs):
                 jobs.append((plan.robot, mats[c], float(v), float(seconds), seed0 + k,
-                             plan.channels, motor_rate, plan.vibration))
+                             plan.channels, motor_rate, plan.vibration, plan.variation))
                 k += 1
     return jobs
 
@@ -360,9 +369,12 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
              classes: Sequence[str] | None = None, mapping: str | Mapping[str, str] | None = None,
              materials: str | os.PathLike | None = None, channels: str = "imu",
              seconds: float = 20.0, speeds: int = 4, runs: int = 2, workers: int = 1,
-             seed: int = 0, force: bool = False, log: Callable[[str], None] = print) -> dict:
+             seed: int = 0, variation: float | None = None, force: bool = False,
+             log: Callable[[str], None] = print) -> dict:
     """Run both transfers; write ``out/sim2real.{md,csv,json}``, a confusion PNG per method and
-    transfer and ``out/real_<method>.safetensors``. Returns the ``sim2real.json`` document."""
+    transfer and ``out/real_<method>.safetensors``. Returns the ``sim2real.json`` document.
+    ``variation``: the simulated drives' ``material_variation`` (None: the env's default, the
+    realistic setting; 0: every drive on the catalogue's or the fitted materials as they are)."""
     import classifiers
     from classifiers import io as model_io
     from classifiers.borealtc import PAPER_HOP_S, PAPER_WINDOW_S
@@ -370,7 +382,7 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
     from terrain_env.wrappers.belief import attach_class_map
 
     plan = check_sim2real(robot, dataset, root, methods, classes, mapping, materials, channels,
-                          seconds, speeds, runs, workers, seed)
+                          seconds, speeds, runs, workers, seed, variation)
     check_outputs(sim2real_paths(out, list(plan.methods)),
                   {"--root": plan.root, "--materials": plan.materials}, force, "force=True")
     began = time.perf_counter()
@@ -448,8 +460,8 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
            motor_rate if any(c in MOTOR for c in plan.channels) else None,
            "window_s": PAPER_WINDOW_S, "hop_s": PAPER_HOP_S,
            "settings": {"seconds": float(seconds), "speeds": speeds, "runs_per_speed": runs,
-                        "seed": seed, "train_seeds": [TRAIN_SEED0, TRAIN_SEED0 +
-                                                      len(train_jobs) - 1],
+                        "seed": seed, "material_variation": plan.variation,
+                        "train_seeds": [TRAIN_SEED0, TRAIN_SEED0 + len(train_jobs) - 1],
                         "test_seeds": [TEST_SEED0, TEST_SEED0 + len(test_jobs) - 1]},
            "methods": plan.methods,
            "split": {c: split[c] for c in names},
@@ -492,6 +504,7 @@ def report(doc: Mapping[str, Any]) -> str:
              f"Classes and materials: {mats}. Channels: {', '.join(doc['channels'])} at "
              f"{doc['rate_hz']:g} Hz; windows of {doc['window_s']:g} s every "
              f"{doc['hop_s']:g} s. Simulated drives: {s['seconds']:g} s each, "
+             f"material_variation {s.get('material_variation', 0.0):g}, "
              f"{s['runs_per_speed']} per speed, at up to {s['speeds']} quantiles of the "
              f"calibration half's wheel speeds; training seeds {s['train_seeds'][0]}-"
              f"{s['train_seeds'][1]}, test seeds {s['test_seeds'][0]}-{s['test_seeds'][1]}. "
