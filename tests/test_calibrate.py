@@ -40,9 +40,11 @@ def test_statistics_of_known_signals() -> None:
     assert s["var_acc_x"] == pytest.approx(2.0, rel=0.01)
     assert s["var_acc_z"] == pytest.approx(0.0, abs=1e-9)  # a constant: gravity is removed
     assert s["var_gyro_z"] == pytest.approx(0.005, rel=0.05)
-    assert s["band_acc_5_15"] == pytest.approx(2.0, rel=0.03)  # the sine's power in its band
-    assert max(s["band_acc_0_5"], s["band_acc_15_30"], s["band_acc_30_50"]) < 0.01
-    assert s["band_gyro_30_50"] == pytest.approx(0.005, rel=0.05)
+    assert s["band_acc_x_6_10"] + s["band_acc_x_10_15"] == pytest.approx(2.0, rel=0.03)
+    assert s["band_acc_x_10_15"] > 1.0  # the sine's power in its band (10 Hz, its lower edge)
+    assert max(s[f"band_acc_x_{b}"] for b in ("0_3", "15_20", "30_40", "40_50")) < 0.01
+    assert max(s[f"band_acc_y_{b}"] for b in ("6_10", "10_15")) < 1e-9  # per axis: y is 0
+    assert s["band_gyro_z_40_50"] + s["band_gyro_z_30_40"] == pytest.approx(0.005, rel=0.05)
     assert s["wheel_speed"] == pytest.approx(0.3) and s["motor_current"] == pytest.approx(3.0)
     imu_only = cal.statistics(_signal(100.0)[:, :6], CHANNELS[:6], 100.0)
     assert tuple(imu_only) == cal.statistic_names(False)
@@ -51,7 +53,7 @@ def test_statistics_of_known_signals() -> None:
 def test_a_faster_stream_is_resampled_to_the_real_rate() -> None:
     s = cal.statistics(_signal(400.0, extra_hz=120.0), CHANNELS, 400.0)
     assert s["var_acc_x"] == pytest.approx(2.0, rel=0.03)
-    assert s["band_acc_5_15"] == pytest.approx(2.0, rel=0.05)
+    assert s["band_acc_x_6_10"] + s["band_acc_x_10_15"] == pytest.approx(2.0, rel=0.05)
     assert s["var_acc_y"] < 0.01  # 120 Hz lies above the 50 Hz Nyquist: filtered out
     with pytest.raises(ValueError, match="at least 2 s"):
         cal.statistics(_signal(100.0, seconds=1.5), CHANNELS, 100.0)
@@ -60,7 +62,7 @@ def test_a_faster_stream_is_resampled_to_the_real_rate() -> None:
 
 
 def test_distance_is_zero_for_equal_vectors_and_grows_with_the_ratio() -> None:
-    real = {"var_acc_x": 5.0, "var_gyro_x": 1e-4, "band_acc_0_5": 1.3, "motor_current": 5.0}
+    real = {"var_acc_x": 5.0, "var_gyro_x": 1e-4, "band_acc_x_0_3": 1.3, "motor_current": 5.0}
     assert cal.distance(real, real) == 0.0
     d = [cal.distance({k: v * f for k, v in real.items()}, real) for f in (1.5, 2.0, 4.0)]
     assert d[0] < d[1] < d[2] and d[1] == pytest.approx(math.log(2) ** 2)

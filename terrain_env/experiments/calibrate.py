@@ -6,10 +6,12 @@ robot, driving one material at the real runs' speeds, shows the real runs' stati
 
 * **Statistics** (:func:`statistics`, one function for real and simulated streams): the stream
   is resampled to the real IMU rate (100 Hz) with the causal anti-aliasing resampler of the
-  online classifier; then per IMU axis the variance after a 1 s moving average is removed, the
-  Welch PSD band powers of the accelerometer and of the gyroscope (three axes summed) in
-  :data:`BANDS_HZ`, and with motor channels the mean wheel speed ``|velL + velR| / 2`` and the
-  mean motor current ``(curL + curR) / 2``.
+  online classifier; then per IMU axis the variance after a 1 s moving average is removed and
+  the axis's Welch PSD band powers in :data:`BANDS_HZ` (eight bands a few Hz wide: the shape
+  of each axis's spectrum, which is what spectral classifiers read; bands summed over axes
+  would let a resonance on one axis stand in for broadband shaking on another), and with motor
+  channels the mean wheel speed ``|velL + velR| / 2`` and the mean motor current
+  ``(curL + curR) / 2``.
 * **Distance** (:func:`distance`): the mean over statistics of ``ln(sim / real)^2``. It is
   scale-free, so a gyro variance of 1e-4 counts as much as an acc variance of 1; 0 for equal
   vectors, 0.48 when every statistic is off by a factor 2 (``ln 2 ^ 2``).
@@ -61,7 +63,9 @@ DEFAULT_MAPPING: dict[str, str] = {"ASPHALT": "asphalt", "FLOORING": "flooring",
                                    "SANDY_LOAM": "sandy_loam", "SNOW": "deep_snow"}
 IMU_AXES = ("acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z")
 MOTOR = ("curL", "curR", "velL", "velR")
-BANDS_HZ: tuple[tuple[float, float], ...] = ((0.0, 5.0), (5.0, 15.0), (15.0, 30.0), (30.0, 50.0))
+BANDS_HZ: tuple[tuple[float, float], ...] = ((0.0, 3.0), (3.0, 6.0), (6.0, 10.0), (10.0, 15.0),
+                                             (15.0, 20.0), (20.0, 30.0), (30.0, 40.0),
+                                             (40.0, 50.0))
 RATE_HZ = 100.0  # BorealTC's IMU rate: both streams are compared there
 MOVING_AVERAGE_S = 1.0
 WELCH_SEGMENT_S = 2.56
@@ -80,7 +84,7 @@ BOX_PRIOR = {"roughness_rms_m": 0.0003, "roughness_wavelength_m": 0.2, "hfield_c
 # -- statistics ---------------------------------------------------------------------------------
 def statistic_names(with_motor: bool = True) -> tuple[str, ...]:
     """The statistics' names, in the order :func:`statistics` returns them."""
-    bands = [f"band_{s}_{lo:g}_{hi:g}" for s in ("acc", "gyro") for lo, hi in BANDS_HZ]
+    bands = [f"band_{a}_{lo:g}_{hi:g}" for a in IMU_AXES for lo, hi in BANDS_HZ]
     return (*(f"var_{a}" for a in IMU_AXES), *bands,
             *(("wheel_speed", "motor_current") if with_motor else ()))
 
@@ -120,12 +124,11 @@ def statistics(x: np.ndarray, channels: Sequence[str], rate_hz: float,
     f, psd = welch(imu, fs=target_hz, nperseg=min(len(imu), int(WELCH_SEGMENT_S * target_hz)),
                    detrend="constant", axis=0)
     df = float(f[1] - f[0])
-    for s, sl in (("acc", slice(0, 3)), ("gyro", slice(3, 6))):
-        p = psd[:, sl].sum(axis=1)
+    for j, a in enumerate(IMU_AXES):
         for k, (lo, hi) in enumerate(BANDS_HZ):
             above = f > lo if lo == 0 else f >= lo  # no DC: gravity and the mean tilt
             below = f <= hi if k == len(BANDS_HZ) - 1 else f < hi  # the last band: Nyquist
-            out[f"band_{s}_{lo:g}_{hi:g}"] = float(p[above & below].sum() * df)
+            out[f"band_{a}_{lo:g}_{hi:g}"] = float(psd[above & below, j].sum() * df)
     if motor:
         cur, vel = y[:, 6:8], y[:, 8:10]
         out["wheel_speed"] = float(np.abs(vel.mean(axis=1)).mean())

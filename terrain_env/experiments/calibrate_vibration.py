@@ -11,7 +11,7 @@ search never saw (``calibrate.CHECK_SEED0``).
 * Targets, split, speeds and distance are ``calibrate-sim``'s (:mod:`.calibrate`): the median
   statistics of the calibration half's moving runs; the drives at quantiles of their wheel
   speeds. The distance here is over the IMU statistics alone (per-axis variance after a 1 s
-  moving average, the acc and gyro band powers): the model leaves the motor channels as they
+  moving average, each axis's band powers): the model leaves the motor channels as they
   are. The objective is the mean distance over the classes.
 * Fitted: the robot-wide mount frequencies, damping, drivetrain tone (level, load growth,
   order), the y and z excitation shares and the three rocking lever arms, plus per class's
