@@ -146,7 +146,7 @@ _CATALOG = [
     TerrainMaterial(
         "ice", (0.05, 0.001, 0.0005), _STIFF_REF, _STIFF_IMP,
         surface="box", rgba=(0.75, 0.88, 0.97, 1), labels=(0, 1, 0, 0), description="ice",
-        impact_excitation=5.1878, impact_bandwidth_hz=10.38,
+        impact_excitation=4.671, impact_bandwidth_hz=16.45,
     ),
     TerrainMaterial(
         "carpet", (0.8, 0.005, 0.004), (0.02, 1.0), (0.6, 0.95, 0.01),
@@ -188,7 +188,7 @@ _DATASET_CATALOG = [
         hfield_cell_m=0.02, rgba=(0.30, 0.30, 0.32, 1), labels=(0, 0, 0, 0),
         description="asphalt road: 1 mm texture at 8 cm (coarser than concrete), rolling "
                     "coefficient 0.015",
-        impact_excitation=5.3963, impact_bandwidth_hz=54.2,
+        impact_excitation=12.80, impact_bandwidth_hz=19.91,
     ),
     TerrainMaterial(
         "flooring", (0.6, 0.005, 0.0012), _STIFF_REF, _STIFF_IMP,
@@ -196,7 +196,7 @@ _DATASET_CATALOG = [
         hfield_cell_m=0.05, rgba=(0.72, 0.62, 0.48, 1), labels=(0, 0, 0, 0),
         description="indoor flooring (vinyl or sealed concrete): smooth, 0.3 mm undulation, "
                     "rolling coefficient 0.012",
-        impact_excitation=0.0375, impact_bandwidth_hz=90.39,
+        impact_excitation=8.873, impact_bandwidth_hz=10.47,
     ),
     TerrainMaterial(
         "sandy_loam", (0.55, 0.01, 0.02), (0.03, 1.0), (0.15, 0.95, 0.025),
@@ -204,7 +204,7 @@ _DATASET_CATALOG = [
         hfield_cell_m=0.05, rgba=(0.55, 0.42, 0.28, 1), labels=(0, 1, 1, 0),
         description="sandy / silty loam forest trail (BorealTC's SANDY_LOAM): sinkage, "
                     "rolling coefficient 0.2, 6 mm ruts at 0.25 m",
-        impact_excitation=18.5667, impact_bandwidth_hz=5.28,
+        impact_excitation=19.26, impact_bandwidth_hz=5.46,
     ),
     TerrainMaterial(
         "packed_snow", (0.3, 0.005, 0.004), (0.02, 1.0), (0.5, 0.95, 0.01),
@@ -220,7 +220,7 @@ _DATASET_CATALOG = [
         # 5 mm texture: with 8 mm, a start in a hollow held the Husky in place for good
         description="deep, loose snow (BorealTC's SNOW): the deepest sinkage, whose drag "
                     "adds to a rolling coefficient of 0.12; slippery, 5 mm texture at 0.3 m",
-        impact_excitation=13.869, impact_bandwidth_hz=32.39,
+        impact_excitation=18.19, impact_bandwidth_hz=94.98,
     ),
     TerrainMaterial(
         "dirt_road", (0.65, 0.005, 0.005), (0.02, 1.0), (0.8, 0.95, 0.005),

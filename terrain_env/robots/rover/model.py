@@ -119,15 +119,17 @@ ROVERS: dict[str, RoverSpec] = {
 #:   (``ground_probe``): its 0.67 m width reaches into the next tile of a grid, where a ramp
 #:   would otherwise hold a wheel.
 #: The Husky's chassis vibration (``vibration``): ``ChassisVibration``'s priors fitted to
-#: BorealTC's calibration half (4 significant digits of ``terrain-env calibrate-sim --robot
-#: husky --vibration --trials 1500 --seconds 8``, docs/results/2026-12-22-husky-vibration.md;
-#: the grounds' fitted factors are the data-set materials' ``impact_*`` fields). A 5.7 Hz
-#: horizontal mode (the chassis rocking on its tyres), a stiff 28 Hz vertical one, 11 %
-#: damping, a tone 24 times per wheel turn that grows with the load, lever arms of 1.3-1.8 m.
+#: BorealTC's calibration half on each IMU axis's variance and band powers in eight bands
+#: (4 significant digits of ``terrain-env calibrate-sim --robot husky --vibration --trials
+#: 1500 --seconds 8``, docs/results/2026-12-22-husky-spectra.md; the grounds' fitted factors
+#: are the data-set materials' ``impact_*`` fields). A 4.3 Hz horizontal and a 10.6 Hz
+#: vertical mode, heavily damped (73 %: the real spectra are broad, 2-50 Hz), a tone 39
+#: times per wheel turn (BorealTC's ice shows it at 12-15 Hz), lever arms of 1.8-3.5 m (not
+#: physical: the rocking the gyros read is larger than a mount deflection explains).
 HUSKY_VIBRATION = ChassisVibration(
-    mount_freq_xy_hz=5.74, mount_freq_z_hz=28.47, damping_ratio=0.1081, impact_ms2=12.0,
-    ripple_ms2=0.1223, ripple_per_nm=0.05449, ripple_order=23.82,
-    axis_gain=(1.0, 0.9674, 0.2022), rock_radius_m=(1.598, 1.338, 1.849))
+    mount_freq_xy_hz=4.330, mount_freq_z_hz=10.62, damping_ratio=0.7271, impact_ms2=12.0,
+    ripple_ms2=1.305, ripple_per_nm=0.02127, ripple_order=38.74,
+    axis_gain=(1.0, 1.065, 0.2240), rock_radius_m=(2.310, 1.840, 3.459))
 HUSKY = RoverSpec("husky", str(_XMLS / "rover_husky.xml"), 0.1651, 0.555, 1.0,
                   max_yaw_rate=2.0, track_factor=1.875, max_wheel_speed=9.0,
                   start_height=0.265, torque_scale=5.0, motor=MotorEffects(),
