@@ -52,11 +52,15 @@ def test_a_tiny_run_writes_every_file_and_the_model_runs_in_the_loop(made_up_roo
     assert doc["real_windows"] == {"calibration": 96, "evaluation": 96}  # 4 runs x 24 each
     real_test = [r["n_test"] for r in doc["rows"] if r["direction"] == "sim2real"]
     assert real_test == [doc["real_windows"]["evaluation"]] * 2
+    # the selection score reads the calibration half only
+    cal_test = [r for r in doc["rows"] if r["direction"] == "sim2cal"]
+    assert [r["n_test"] for r in cal_test] == [doc["real_windows"]["calibration"]] * 2
+    assert {r["test"] for r in cal_test} == {"real calibration half"}
     assert doc["settings"]["train_seeds"] == [0, 1] and doc["settings"]["test_seeds"] == \
         [20000, 20001]
     assert doc["drive_speeds"] == {"ASPHALT": [0.3], "ICE": [0.3]}
     rows = list(csv.DictReader((out / "sim2real.csv").open()))
-    assert len(rows) == 8 and {"balanced_accuracy", "recall_ICE", "recall_ASPHALT"} <= set(rows[0])
+    assert len(rows) == 10 and {"balanced_accuracy", "recall_ICE", "recall_ASPHALT"} <= set(rows[0])
     md = (out / "sim2real.md").read_text()
     assert "| svm-fft |" in md and "| rf-tdf |" in md and "sim -> real" in md
     assert "| method | sim -> real | real -> sim |" in stdout and (out / "run.json").is_file()

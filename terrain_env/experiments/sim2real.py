@@ -23,7 +23,9 @@ are measured on data the other side never saw:
 * **Scores**: accuracy, balanced accuracy (mean recall over classes; chance is 1 / classes),
   macro F1 and the confusion matrix, for ``sim2real`` and ``real2sim``; ``real2real``
   (calibration half to evaluation half) and ``sim2sim`` (training drives to test drives) are
-  the references each transfer is read against.
+  the references each transfer is read against. ``sim2cal`` scores the sim-trained model on
+  the real calibration half: a score to choose simulation settings by (drives, variation,
+  fitted materials) that leaves the evaluation half unseen until the choice is made.
 
 Every real-trained model is saved with its class map (``real_<method>.safetensors``), so a
 ``TerrainBelief`` (or ``compare``'s ``classifier:NAME=PATH``) runs it over the materials.
@@ -58,7 +60,7 @@ DEFAULT_METHODS = ("svm-fft", "rf-tdf", "sarcevic2023", "bai2019", "cnn1d")
 CHANNEL_SETS = ("imu", "imu+motor")
 IMU = ("gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z")  # the real data's order
 MOTOR = ("curL", "curR", "velL", "velR")
-DIRECTIONS = ("sim2real", "real2sim", "real2real", "sim2sim")
+DIRECTIONS = ("sim2real", "real2sim", "real2real", "sim2sim", "sim2cal")
 PLOTTED = ("sim2real", "real2sim")  # the transfers: a confusion-matrix PNG each
 TRAIN_SEED0 = 0  # train block: the drives classifiers learn from
 TEST_SEED0 = 20_000  # report block: the drives real-trained classifiers are scored on
@@ -422,7 +424,8 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
             clf.fit(X, y)
             fitted[side] = (clf, time.perf_counter() - t1)
         tests = {"sim2real": ("sim", X_eval, y_eval), "real2sim": ("real", X_simt, y_simt),
-                 "real2real": ("real", X_eval, y_eval), "sim2sim": ("sim", X_simt, y_simt)}
+                 "real2real": ("real", X_eval, y_eval), "sim2sim": ("sim", X_simt, y_simt),
+                 "sim2cal": ("sim", X_cal, y_cal)}
         for direction in DIRECTIONS:
             side, X, y = tests[direction]
             clf, fit_s = fitted[side]
@@ -430,8 +433,9 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
             rows.append({"method": method, "direction": direction,
                          "train": "simulated drives" if side == "sim" else
                          "real calibration half",
-                         "test": "real evaluation half" if direction.endswith("real") else
-                         "simulated test drives",
+                         "test": {"sim2cal": "real calibration half"}.get(
+                             direction, "real evaluation half" if direction.endswith("real")
+                             else "simulated test drives"),
                          "accuracy": m["accuracy"], "balanced_accuracy": m["balanced_accuracy"],
                          "macro_f1": m["macro_f1"], "recall": m["per_class_accuracy"],
                          "confusion": m["confusion"],
@@ -512,17 +516,20 @@ def report(doc: Mapping[str, Any]) -> str:
              f"(training), {doc['real_windows']['evaluation']} of the evaluation half (the only "
              f"real test). Chance: {100 / k:.1f} % balanced.", "",
              "Balanced accuracy % (accuracy %):", "",
-             "| method | sim -> real | real -> sim | real -> real | sim -> sim |",
-             "| --- | --- | --- | --- | --- |"]
+             "| method | sim -> real | real -> sim | real -> real | sim -> sim | "
+             "sim -> real calibration half |",
+             "| --- | --- | --- | --- | --- | --- |"]
     by = {(r["method"], r["direction"]): r for r in doc["rows"]}
     for m in doc["methods"]:
         cells = [f"{_pct(by[m, d]['balanced_accuracy'])} ({_pct(by[m, d]['accuracy'])})"
-                 for d in DIRECTIONS]
+                 if (m, d) in by else "—" for d in DIRECTIONS]
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     lines += ["", "sim -> real: trained on simulated drives only, tested on the real "
               "evaluation half. real -> sim: trained on the real calibration half, tested on "
-              "simulated test drives. The other two columns are the references: each "
-              "training set tested on held-out data of its own kind.", ""]
+              "simulated test drives. real -> real and sim -> sim are the references: each "
+              "training set tested on held-out data of its own kind. The last column scores "
+              "the sim-trained model on the real calibration half, to choose simulation "
+              "settings by without looking at the evaluation half.", ""]
     for d in PLOTTED:
         lines += [f"## Recall per class, {d.replace('2', ' -> ')}", "",
                   "| method | " + " | ".join(doc["classes"]) + " |",
