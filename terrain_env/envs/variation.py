@@ -35,11 +35,14 @@ FRICTION_RANGE = 0.15
 ROLLING_RANGE = 0.5
 ROUGHNESS_RANGE = 0.3
 SOFTNESS_RANGE = 0.2
-#: lug-impact excitation (``impact_excitation``, the Husky's vibration model): 30 %. BorealTC's
-#: calibration runs spread the log of each axis's vibration level by 0.32 (acc x and y, mean
-#: over the five classes); the simulated Husky at the same speeds and seeds without this draw
-#: by 0.28, so the draw adds sqrt(0.32^2 - 0.28^2) = 0.15 (ln 1.3 / sqrt 3: ``session_spread``)
-IMPACT_RANGE = 0.3
+#: lug-impact excitation (``impact_excitation``, the Husky's vibration model): 70 %. BorealTC's
+#: calibration runs spread the log of the horizontal vibration level (acc x and y, mean over
+#: the five classes) by 0.32 from run to run; the simulated Husky at the same speeds, with
+#: every other draw, by 0.07 (``examples/session_spread.py``), so the ground's excitation
+#: must spread it by sqrt(0.32^2 - 0.07^2) = 0.31 = ln(1.7) / sqrt(3) (a log-uniform factor).
+#: Measured with it: 0.22. On flooring and ice the shaking is mostly the drivetrain tone, which
+#: no draw varies, and their simulated runs stay more alike (0.11-0.12) than the real ones
+IMPACT_RANGE = 0.7
 #: the stiffest contact time constant drawn (s): the catalogue's stiffest, so a draw never
 #: makes a contact stiffer than the physics step was sized for
 MIN_SOLREF_S = 0.012
@@ -68,7 +71,7 @@ VARIATION_DOC = """``material_variation`` (float in [0, 3], default 1.0, the rea
 variability drawn at each reset from the reset seed, at no per-step cost. Each material of the
 layout gets its friction scaled by up to 1.15x or 1/1.15x, rolling resistance 1.5x, texture
 amplitude 1.3x, softness (solref time constant, solimp width) 1.2x and the Husky's lug-impact
-excitation 1.3x; the IMU site is rotated by up to 2 degrees per axis and its accelerometer and
+excitation 1.7x; the IMU site is rotated by up to 2 degrees per axis and its accelerometer and
 gyro get a bias of up to +-0.2 m/s^2 and +-1 deg/s per axis (with ``sensor_noise`` on); the
 chassis or trunk carries a payload of 0-20 % of the robot's mass. The draws are in
 ``env.variation_draw``. The ranges are priors (sources in ``terrain_env.envs.variation``);
