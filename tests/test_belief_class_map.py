@@ -42,8 +42,10 @@ def real_like() -> classifiers.WindowClassifier:
 
 
 def _husky(source, **kw) -> TerrainBelief:
+    # no run-to-run variability: the made-up model's outputs on these catalogue grounds are
+    # known to move off uniform once its first window is complete
     return gym.make("terrain_env/Rover-v0", robot="husky", layout=LAYOUT, belief=source,
-                    belief_kwargs=kw or None)
+                    belief_kwargs=kw or None, material_variation=0.0)
 
 
 def _beliefs(env, steps: int = 110) -> np.ndarray:
