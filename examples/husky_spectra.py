@@ -14,7 +14,6 @@ bands than the real robot's transfers badly even with the right variances.
 from __future__ import annotations
 
 import argparse
-import warnings
 
 import numpy as np
 
@@ -33,7 +32,6 @@ def band_shares(x: np.ndarray, rate: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    from classifiers.borealtc import load_borealtc
     from terrain_env.experiments import calibrate as cal
     from terrain_env.experiments.reproduce.common import record_session
     from terrain_env.robots.rover.model import get_rover, robot_vibration
@@ -52,14 +50,7 @@ def main(argv: list[str] | None = None) -> None:
     if bad:
         raise SystemExit(f"--axes: unknown {bad}; allowed: {list(cal.IMU_AXES)}")
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # runs without a motor file: skipped
-        data = load_borealtc(args.root, list(cal.DEFAULT_MAPPING), with_motor=True,
-                             missing="skip")
-    ids: dict[str, list[str]] = {c: [] for c in data.classes}
-    for r in data.runs:
-        ids[data.classes[int(r["terrain"][0])]].append(r["attrs"]["run_id"])
-    split = cal.calibration_split(ids)
+    data, split = cal.load_split(args.root, list(cal.DEFAULT_MAPPING))
     targets = cal.real_targets(data, split)
     by_id = {r["attrs"]["run_id"]: r for r in data.runs}
     cols = [list(data.channels).index(a) for a in cal.IMU_AXES]

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import warnings
 
 import numpy as np
 
@@ -30,7 +29,6 @@ def log_spread(stats: list[dict[str, float]]) -> list[float]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    from classifiers.borealtc import load_borealtc
     from terrain_env.experiments import calibrate as cal
     from terrain_env.experiments.reproduce.common import record_session
     from terrain_env.robots.rover.model import get_rover
@@ -43,14 +41,8 @@ def main(argv: list[str] | None = None) -> None:
                     help="material_variation of the varied drives (default 1.0)")
     args = ap.parse_args(argv)
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # runs without a motor file: skipped
-        data = load_borealtc(args.root, list(cal.DEFAULT_MAPPING), with_motor=True,
-                             missing="skip")
-    ids: dict[str, list[str]] = {c: [] for c in data.classes}
-    for r in data.runs:
-        ids[data.classes[int(r["terrain"][0])]].append(r["attrs"]["run_id"])
-    targets = cal.real_targets(data, cal.calibration_split(ids))
+    data, split = cal.load_split(args.root, list(cal.DEFAULT_MAPPING))
+    targets = cal.real_targets(data, split)
     top = get_rover("husky").max_speed
     head = " | ".join(AXES)
     print(f"| class | runs | source | {head} |\n| --- | --- | --- |" + " --- |" * len(AXES))

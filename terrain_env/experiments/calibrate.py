@@ -148,6 +148,23 @@ def distance(sim: Mapping[str, float], real: Mapping[str, float],
 
 
 # -- the split ----------------------------------------------------------------------------------
+def load_split(root: str | os.PathLike, classes: Sequence[str]):
+    """BorealTC's runs of ``classes`` with their motor streams (runs without one are skipped;
+    ``data.meta["skipped"]`` lists them) and :func:`calibration_split` of their run ids:
+    ``(data, split)``."""
+    import warnings
+
+    from classifiers.borealtc import load_borealtc
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # runs without a motor file: listed
+        data = load_borealtc(root, list(classes), with_motor=True, missing="skip")
+    ids: dict[str, list[str]] = {c: [] for c in data.classes}
+    for r in data.runs:
+        ids[data.classes[int(r["terrain"][0])]].append(r["attrs"]["run_id"])
+    return data, calibration_split(ids)
+
+
 def calibration_split(runs_by_class: Mapping[str, Sequence[str]]) -> dict[str, dict[str, list]]:
     """``{class: {"calibration": [...], "evaluation": [...]}}``: per class, the sorted run ids
     permuted by a generator seeded by ``SPLIT_SEED`` and the class name; the first ``n // 2``
@@ -487,7 +504,6 @@ def calibrate(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
     import optuna
     from optuna.trial import TrialState
 
-    from classifiers.borealtc import load_borealtc
     from terrain_env.experiments.executor import make_executor
     from terrain_env.experiments.tune import _versions, make_sampler
     from terrain_env.robots.rover.model import get_rover
@@ -496,15 +512,7 @@ def calibrate(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
                              workers, seed, sampler)
     check_outputs(calibrate_paths(out), {"--root": plan.root}, force, "force=True")
     began = time.perf_counter()
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # runs without a motor file: listed below
-        data = load_borealtc(plan.root, plan.classes, with_motor=True, missing="skip")
-    ids: dict[str, list[str]] = {c: [] for c in data.classes}
-    for r in data.runs:
-        ids[data.classes[int(r["terrain"][0])]].append(r["attrs"]["run_id"])
-    split = calibration_split(ids)
+    data, split = load_split(plan.root, plan.classes)  # runs without a motor file: listed below
     targets = real_targets(data, split)
     top = float(get_rover(robot).max_speed)
     impact = get_rover(robot).vibration is not None  # the ground's share of its vibration

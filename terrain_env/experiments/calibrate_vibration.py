@@ -160,7 +160,6 @@ def fit_vibration(robot: str, root: str | os.PathLike, out: str | os.PathLike, *
     fit). Returns the ``materials.json`` document."""
     import optuna
 
-    from classifiers.borealtc import load_borealtc
     from terrain_env.experiments.executor import make_executor
     from terrain_env.experiments.tune import _versions
     from terrain_env.robots.rover.model import get_rover
@@ -175,13 +174,7 @@ def fit_vibration(robot: str, root: str | os.PathLike, out: str | os.PathLike, *
                          f"one: {[n for n in cal.ROBOTS if get_rover(n).vibration]}")
     check_outputs(vibration_paths(out), {"--root": plan.root}, force, "force=True")
     began = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        data = load_borealtc(plan.root, plan.classes, with_motor=True, missing="skip")
-    ids: dict[str, list[str]] = {c: [] for c in data.classes}
-    for r in data.runs:
-        ids[data.classes[int(r["terrain"][0])]].append(r["attrs"]["run_id"])
-    split = cal.calibration_split(ids)
+    data, split = cal.load_split(plan.root, plan.classes)
     targets = cal.real_targets(data, split)
     speeds = {c: cal.drive_speeds(targets[c]["speeds"], drives, float(spec.max_speed))
               for c in plan.classes}

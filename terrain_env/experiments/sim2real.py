@@ -40,7 +40,6 @@ import json
 import math
 import os
 import time
-import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -199,16 +198,9 @@ def _wheel_speed(x: np.ndarray, channels: Sequence[str]) -> float:
 def _load_real(plan: Plan):
     """The real runs (with motor: the run set ``calibrate-sim`` splits), the split, each
     class's drive speeds and the motor rate."""
-    from classifiers.borealtc import load_borealtc
     from terrain_env.robots.rover.model import get_rover
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # runs without a motor file: listed
-        data = load_borealtc(plan.root, plan.classes, with_motor=True, missing="skip")
-    ids: dict[str, list[str]] = {c: [] for c in data.classes}
-    for r in data.runs:
-        ids[data.classes[int(r["terrain"][0])]].append(r["attrs"]["run_id"])
-    split = cal.calibration_split(ids)
+    data, split = cal.load_split(plan.root, plan.classes)  # no-motor runs: listed
     if plan.materials is not None:
         stored = json.loads(plan.materials.read_text()).get("split", {}).get("classes", {})
         for c in plan.classes:
