@@ -44,6 +44,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--axes", default="acc_x,acc_z,gyro_x", help="axes to print")
     ap.add_argument("--variation", type=float, default=1.0, help="the drives' material_variation")
     ap.add_argument("--seconds", type=float, default=10.0, help="seconds per drive")
+    ap.add_argument("--seed", type=int, default=100,
+                    help="first drive seed (default 100, the train block; 20000: report seeds)")
     args = ap.parse_args(argv)
     axes = args.axes.split(",")
     bad = [a for a in axes if a not in cal.IMU_AXES]
@@ -73,7 +75,7 @@ def main(argv: list[str] | None = None) -> None:
         with cal.calibrated({material.name: material}), \
                 robot_vibration("husky", vib or get_rover("husky").vibration):
             for k, v in enumerate(cal.drive_speeds(t["speeds"], 4, top)):
-                rec = record_session("rover", material.name, v, args.seconds, 100 + k,
+                rec = record_session("rover", material.name, v, args.seconds, args.seed + k,
                                      variant="husky", material_variation=args.variation)
                 names = list(rec["_channels"])
                 x = cal.resample(rec["sensors"][:, [names.index(a) for a in cal.IMU_AXES]],

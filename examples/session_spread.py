@@ -4,7 +4,7 @@ For each BorealTC class: the spread over its calibration-half runs (the half cal
 on; moving runs only) of each IMU axis's vibration level (standard deviation after a 1 s
 moving average is removed, at 100 Hz), as the standard deviation of its natural log. The
 simulated Husky drives the class's material once per real run at that run's wheel speed,
-``--seeds`` times on training seeds, with ``material_variation`` 0 and ``--variation``; the
+``--seeds`` times (seeds from ``--seed``), with ``material_variation`` 0 and ``--variation``; the
 same spread over those drives. A sim spread far below the real one means the simulator's
 sessions are more alike than real ones (classifiers find it too easy); a spread from speeds
 alone is what variation 0 shows.
@@ -39,6 +39,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seconds", type=float, default=8.0, help="seconds per drive (default 8)")
     ap.add_argument("--variation", type=float, default=1.0,
                     help="material_variation of the varied drives (default 1.0)")
+    ap.add_argument("--seed", type=int, default=0,
+                    help="first drive seed (default 0, the train block; 20000: report seeds)")
     args = ap.parse_args(argv)
 
     data, split = cal.load_split(args.root, list(cal.DEFAULT_MAPPING))
@@ -46,7 +48,7 @@ def main(argv: list[str] | None = None) -> None:
     top = get_rover("husky").max_speed
     head = " | ".join(AXES)
     print(f"| class | runs | source | {head} |\n| --- | --- | --- |" + " --- |" * len(AXES))
-    seed = 0
+    seed = args.seed
     for cls, t in targets.items():
         material = cal.DEFAULT_MAPPING[cls]
         real = [t["runs"][r] for r in t["moving"]]
