@@ -40,8 +40,9 @@ SOFTNESS_RANGE = 0.2
 #: the five classes) by 0.32 from run to run; the simulated Husky at the same speeds, with
 #: every other draw, by 0.07 (``examples/session_spread.py``), so the ground's excitation
 #: must spread it by sqrt(0.32^2 - 0.07^2) = 0.31 = ln(1.7) / sqrt(3) (a log-uniform factor).
-#: Measured with it: 0.22. On flooring and ice the shaking is mostly the drivetrain tone, which
-#: no draw varies, and their simulated runs stay more alike (0.11-0.12) than the real ones
+#: Measured with it: 0.22 on the training seeds that set it, 0.27 on report seeds; ice, whose
+#: shaking is mostly the drivetrain tone (no draw varies it), stays too alike (0.11-0.20
+#: against 0.45-0.56 real)
 IMPACT_RANGE = 0.7
 #: the stiffest contact time constant drawn (s): the catalogue's stiffest, so a draw never
 #: makes a contact stiffer than the physics step was sized for
