@@ -8,6 +8,8 @@
 # (controller, belief) pair and layout: 16 Optuna trials x 2 training seeds, the best trial and
 # the blind one re-scored on 6 more (the guard), 20 held-out episodes. About 1.5 hours on 2
 # cores, the two robots side by side. Run from the repository root with the venv on.
+# The envs draw run-to-run variability by default (material_variation=1.0); the page was
+# measured without it, docs/results/2026-12-22-variation-reruns.md with it.
 set -euo pipefail
 OUT=${1:-runs/benchmark}
 mkdir -p "$OUT"
