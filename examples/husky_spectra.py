@@ -19,15 +19,10 @@ import numpy as np
 
 
 def band_shares(x: np.ndarray, rate: float) -> tuple[np.ndarray, np.ndarray]:
-    """The Welch PSD of ``x [n, C]`` per band of ``BANDS_HZ`` ([bands, C]), and its total."""
-    from scipy.signal import welch
-
+    """The power of ``x [n, C]`` per band of ``BANDS_HZ`` ([bands, C]), and its total."""
     from terrain_env.experiments import calibrate as cal
 
-    f, p = welch(x, fs=rate, nperseg=min(len(x), int(cal.WELCH_SEGMENT_S * rate)),
-                 detrend="constant", axis=0)
-    bands = np.array([p[(f > lo if lo == 0 else f >= lo) & (f < hi if hi < f[-1] else f <= hi)]
-                      .sum(axis=0) for lo, hi in cal.BANDS_HZ])
+    bands = cal.band_powers(x, rate)
     return bands, bands.sum(axis=0)
 
 

@@ -92,14 +92,14 @@ class ControllerSpec:
         else:
             self.check_belief(classes)
             params = dict(self.params)
-        space = cls.space(classes, top)
-        if top is not None and not space.contains(params) and cls.space(classes).contains(params):
-            try:
-                space.validate(params)
-            except ValueError as e:  # values for a faster robot: say so
-                raise ValueError(f"controller {self.label!r} commands more than this robot's "
-                                 f"top speed ({top:g} m/s): {e}") from None
-        return cls(space.validate(params), env)
+        try:
+            checked = cls.space(classes, top).validate(params)
+        except ValueError as e:
+            if top is None or not cls.space(classes).contains(params):
+                raise
+            raise ValueError(f"controller {self.label!r} commands more than this robot's top "
+                             f"speed ({top:g} m/s): {e}") from None  # values for a faster robot
+        return cls(checked, env)
 
 
 def top_speed_of(env) -> float | None:

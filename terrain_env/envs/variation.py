@@ -62,8 +62,8 @@ GYRO_BIAS_DEG = 1.0
 PAYLOAD_FRACTION = 0.2
 
 
-#: the env option's default: the realistic setting (BorealTC's run-to-run spread of the Husky's
-#: vibration levels is matched by the simulated one at 1, ``examples/session_spread.py``)
+#: the env option's default: the realistic setting (at 1 the simulated Husky's run-to-run spread
+#: of vibration levels is 0.27 against BorealTC's 0.32, ``examples/session_spread.py``)
 DEFAULT_VARIATION = 1.0
 
 #: the option's description in the env docstrings (and so in docs/environments.md)

@@ -106,7 +106,6 @@ def statistics(x: np.ndarray, channels: Sequence[str], rate_hz: float,
     Needs the six IMU channels; the motor statistics come when all of :data:`MOTOR` are there.
     At least 2 s at ``target_hz`` are needed (a moving average of 1 s and a PSD)."""
     from scipy.ndimage import uniform_filter1d
-    from scipy.signal import welch
 
     channels = list(channels)
     missing = [c for c in IMU_AXES if c not in channels]
@@ -121,19 +120,31 @@ def statistics(x: np.ndarray, channels: Sequence[str], rate_hz: float,
     w = max(1, int(round(MOVING_AVERAGE_S * target_hz)))
     hp = imu - uniform_filter1d(imu, size=w, axis=0, mode="nearest")
     out = {f"var_{a}": float(v) for a, v in zip(IMU_AXES, hp.var(axis=0), strict=True)}
-    f, psd = welch(imu, fs=target_hz, nperseg=min(len(imu), int(WELCH_SEGMENT_S * target_hz)),
-                   detrend="constant", axis=0)
-    df = float(f[1] - f[0])
+    bands = band_powers(imu, target_hz)
     for j, a in enumerate(IMU_AXES):
         for k, (lo, hi) in enumerate(BANDS_HZ):
-            above = f > lo if lo == 0 else f >= lo  # no DC: gravity and the mean tilt
-            below = f <= hi if k == len(BANDS_HZ) - 1 else f < hi  # the last band: Nyquist
-            out[f"band_{a}_{lo:g}_{hi:g}"] = float(psd[above & below, j].sum() * df)
+            out[f"band_{a}_{lo:g}_{hi:g}"] = float(bands[k, j])
     if motor:
         cur, vel = y[:, 6:8], y[:, 8:10]
         out["wheel_speed"] = float(np.abs(vel.mean(axis=1)).mean())
         out["motor_current"] = float(np.abs(cur).mean())
     return out
+
+
+def band_powers(x: np.ndarray, rate_hz: float) -> np.ndarray:
+    """Welch PSD power of each column of ``x [n, C]`` in each band of :data:`BANDS_HZ`:
+    ``[bands, C]`` (no DC: gravity and the mean tilt; the last band ends at Nyquist)."""
+    from scipy.signal import welch
+
+    f, psd = welch(x, fs=rate_hz, nperseg=min(len(x), int(WELCH_SEGMENT_S * rate_hz)),
+                   detrend="constant", axis=0)
+    df = float(f[1] - f[0])
+    rows = []
+    for k, (lo, hi) in enumerate(BANDS_HZ):
+        above = f > lo if lo == 0 else f >= lo
+        below = f <= hi if k == len(BANDS_HZ) - 1 else f < hi
+        rows.append(psd[above & below].sum(axis=0) * df)
+    return np.array(rows)
 
 
 def distance(sim: Mapping[str, float], real: Mapping[str, float],
