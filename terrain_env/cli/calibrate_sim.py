@@ -23,8 +23,8 @@ DESCRIPTION = """\
 Fit each real class's material (texture rms and wavelength, softness, friction, rolling
 resistance) with Optuna, so that the simulated robot driving that material at the real runs'
 wheel speeds matches the real runs' statistics: per-axis IMU variance after a 1 s moving
-average, Welch band powers of acc and gyro (0-5, 5-15, 15-30, 30-50 Hz), mean wheel speed and
-motor current, all at 100 Hz. Distance: the mean squared log-ratio over the statistics.
+average and Welch power in eight bands from 0 to 50 Hz, mean wheel speed and motor current,
+all at 100 Hz. Distance: the mean squared log-ratio over the statistics.
 
 Only a fixed half of each class's runs is used (the calibration split, seeded; the rest is
 kept for evaluation). Drives use train-block seeds; the fit is checked on other train seeds.
