@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from policies.scripted.rover import top_speed_of
 from policies.scripted.space import BeliefInput, TunableController
 
 # robot -> name -> "module:Class" (imported on use: the CLI lists names without the simulator)
@@ -100,12 +101,6 @@ class ControllerSpec:
             raise ValueError(f"controller {self.label!r} commands more than this robot's top "
                              f"speed ({top:g} m/s): {e}") from None  # values for a faster robot
         return cls(checked, env)
-
-
-def top_speed_of(env) -> float | None:
-    """The env's robot's top speed (m/s), the bound of the speeds its controllers command."""
-    top = getattr(getattr(env.unwrapped, "robot", None), "max_speed", None)
-    return None if top is None else float(top)
 
 
 def params_document(spec: ControllerSpec, belief: str, **meta: Any) -> dict:

@@ -164,9 +164,17 @@ def clip_speed(v: float, top_speed: float | None) -> float:
     return float(np.clip(v, SPEED_LOW, top_of(top_speed)))
 
 
+def top_speed_of(env) -> float | None:
+    """The env's robot's top speed (m/s), the bound of the speeds its controllers command;
+    None for a robot without one (the quadruped)."""
+    top = getattr(getattr(env.unwrapped, "robot", None), "max_speed", None)
+    return None if top is None else float(top)
+
+
 def _drive(env) -> float:
-    robot = getattr(env.unwrapped, "robot", None)
-    return float(getattr(robot, "max_speed", MAX_SPEED))
+    """The speed a full forward action commands (the top speed, or the fastest rover's)."""
+    top = top_speed_of(env)
+    return MAX_SPEED if top is None else top
 
 
 class ConstantSpeed(TunableController):
