@@ -32,7 +32,7 @@ def test_a_tiny_run_writes_every_file_and_the_model_runs_in_the_loop(made_up_roo
     out = tmp_path / "s2r"
     code, stdout, err = cli(["sim2real", "--robot", "husky", "--root", str(made_up_root),
                              "--methods", "svm-fft,rf-tdf", "--seconds", "2.5", "--speeds", "1",
-                             "--runs-per-speed", "1", "--out", str(out)])
+                             "--runs-per-speed", "1", "--drives", "lane", "--out", str(out)])
     assert code == 0, err
     methods, directions = ("svm-fft", "rf-tdf"), ("sim2real", "real2sim")
     for m in methods:
@@ -90,6 +90,38 @@ def test_a_simulated_drive_is_held_as_the_real_logs_are() -> None:
     assert held.tolist() == [0.0] * 10 + [10.0] * 10
 
 
+def test_replayed_drives_move_as_the_real_runs(made_up_root, tmp_path) -> None:
+    """Replay (the default): each real run's pieces are driven once, the calibration half's
+    for training and the evaluation half's for the real-to-sim test, at the run's speed."""
+    doc = s2r.sim2real("husky", made_up_root, tmp_path / "out", methods="rf-tdf",
+                       classes=["ICE", "ASPHALT"], seconds=2.5, log=lambda s: None)
+    assert doc["settings"]["drives"] == "replay" and doc["settings"]["runs_per_speed"] == 1
+    for side in ("train", "test"):  # 2 runs a class and half; 4 s runs: one piece of 2.5 s
+        log = doc["drives"][side]
+        assert sorted(d["class"] for d in log) == ["ASPHALT"] * 2 + ["ICE"] * 2
+        assert all(d["speed"] == pytest.approx(0.3) and d["windows"] > 0 for d in log)
+    assert doc["settings"]["train_seeds"] == [0, 3]
+    assert doc["settings"]["test_seeds"] == [20000, 20003]
+    assert "replayed in pieces of up to 2.5 s" in (tmp_path / "out" / "sim2real.md").read_text()
+
+
+def test_a_replay_turns_as_logged() -> None:
+    """The logged yaw rate is followed through the yaw-rate loop, turning on the spot too,
+    on high-friction ground where a wheel-speed replay would barely turn."""
+    from terrain_env.experiments.collect import record_replay
+
+    for v, wz in ((0.3, 0.1), (0.0, 0.4)):
+        rec = record_replay("asphalt", np.tile([v, wz], (300, 1)), 100.0, 0, "husky",
+                            material_variation=0)
+        ch, x = rec["_channels"], rec["sensors"][600:]  # after 1.5 s at 400 Hz
+        assert float(np.mean(x[:, ch.index("gyro_z")])) == pytest.approx(wz, abs=0.03)
+        speed = float(np.mean(x[:, ch.index("velL")] + x[:, ch.index("velR")]) / 2)
+        assert speed == pytest.approx(v, abs=0.05)
+        assert rec["attrs"]["motion"] == "replay" and rec["attrs"]["termination"] is None
+    with pytest.raises(ValueError, match=r"motion must be a finite \[n >= 2, 2\] array"):
+        record_replay("asphalt", np.zeros((5, 3)), 100.0, 0, "husky")
+
+
 def test_methods_and_scores() -> None:
     methods = s2r.parse_methods("svm-fft, cnn1d", "imu")
     assert list(methods) == ["svm-fft", "cnn1d"] and methods["cnn1d"]["epochs"] == 15
@@ -124,6 +156,7 @@ def _fitted_materials(path: Path, robot: str = "husky", split: dict | None = Non
     ({"channels": "imu+mag"}, "channels must be one of"),
     ({"seconds": 1.0}, "seconds must be in"),
     ({"runs": 0}, "runs per speed must be"),
+    ({"drives": "teleport"}, r"drives must be one of \[.replay., .lane.\]"),
     ({"variation": 4.0}, "variation must be"),
     ({"materials": "/no/such.json"}, "no such file"),
     ({"materials": "JACKAL"}, "fitted for the 'jackal'"),

@@ -26,9 +26,14 @@ runs (the half calibrate-sim never fits on); and the reverse: train on the real 
 half, test on simulated drives. Held-out data of each kind gives the references (real -> real,
 sim -> sim).
 
-Drives: each class's material (fitted ones with --materials) at --speeds quantiles of the
-calibration half's wheel speeds, --runs-per-speed drives each, --seconds long; training drives
-on train-block seeds (0..), test drives on report-block seeds (20000..). The simulated stream
+Drives: each class's material (fitted ones with --materials). --drives replay (the default)
+replays the motion of every real run, its mean wheel speed and the yaw rate of its gyro (0.5 s
+moving average), in pieces of up to --seconds: the calibration half's for training, the
+evaluation half's for the real -> sim test, so simulated drives turn, stop and speed up as the
+real ones did. --drives lane drives straight along the lane at --speeds quantiles of the
+calibration half's wheel speeds, --seconds long. --runs-per-speed drives per piece or speed
+(default 1 for replay, 2 for lane). Training drives on train-block seeds (0..), test drives on
+report-block seeds (20000..). The simulated stream
 is resampled to the real rate (100 Hz); with --channels imu+motor the motor readings are held
 at the real motor rate, as the real logs hold them. Windows of 1.7 s every 0.1 s.
 
@@ -62,13 +67,19 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                    help="fitted materials from calibrate-sim (default: the catalogue's)")
     p.add_argument("--channels", choices=("imu", "imu+motor"), default="imu",
                    help="the streams the classifiers read")
-    p.add_argument("--seconds", type=float_upto(3600.0), default=20.0, metavar="S",
-                   help="seconds of each simulated drive, after a 0.5 s settle")
-    p.add_argument("--speeds", type=int_upto(64), default=4, metavar="K",
-                   help="drive speeds per class: quantiles of the calibration runs' wheel "
+    p.add_argument("--drives", choices=("replay", "lane"), default="replay",
+                   help="replay the real runs' motion, or drive along the lane at their "
                         "speeds")
-    p.add_argument("--runs-per-speed", type=int_upto(10_000), default=2, metavar="N",
-                   help="simulated drives per speed, for training and again for testing")
+    p.add_argument("--seconds", type=float_upto(3600.0), default=20.0, metavar="S",
+                   help="seconds of each simulated drive (replay: the longest piece), after "
+                        "a 0.5 s settle")
+    p.add_argument("--speeds", type=int_upto(64), default=4, metavar="K",
+                   help="lane drives: speeds per class, quantiles of the calibration runs' "
+                        "wheel speeds")
+    p.add_argument("--runs-per-speed", type=int_upto(10_000), default=None, metavar="N",
+                   help="simulated drives per speed (lane) or per piece of a real run "
+                        "(replay), for training and again for testing (default: 2 lane, "
+                        "1 replay)")
     p.add_argument("--workers", type=int_upto(256), default=1, metavar="N",
                    help="parallel drives (local processes)")
     p.add_argument("--seed", type=seed_int, default=0, metavar="N",
@@ -97,7 +108,7 @@ def run(args: argparse.Namespace) -> Outcome:
     plan = check_sim2real(args.robot, args.dataset, args.root, methods, args.classes,
                           args.mapping, args.materials, args.channels, args.seconds,
                           args.speeds, args.runs_per_speed, args.workers, args.seed,
-                          args.variation)
+                          args.variation, args.drives)
     check_paths(args, sim2real_paths(args.out, list(plan.methods)),
                 {"--root": args.root, "--materials": args.materials}, record_beside=args.out,
                 folder=True)
@@ -106,10 +117,10 @@ def run(args: argparse.Namespace) -> Outcome:
                    classes=args.classes, mapping=args.mapping, materials=args.materials,
                    channels=args.channels, seconds=args.seconds, speeds=args.speeds,
                    runs=args.runs_per_speed, workers=args.workers, seed=args.seed,
-                   variation=args.variation, force=args.force)
+                   variation=args.variation, drives=args.drives, force=args.force)
     print((Path(args.out) / "sim2real.md").read_text())
     out = Path(args.out)
-    n = len(doc["drives"]["train"])
+    n, m = len(doc["drives"]["train"]), len(doc["drives"]["test"])
     return Outcome({"seed": args.seed, "train drives": range(TRAIN_SEED0, TRAIN_SEED0 + n),
-                    "test drives": range(TEST_SEED0, TEST_SEED0 + n)},
+                    "test drives": range(TEST_SEED0, TEST_SEED0 + m)},
                    written_since(out, began), out)

@@ -182,14 +182,93 @@ def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, 
                          f"speed")
     env = _make_env(robot, layout, variant, material_variation)
     env.reset(seed=seed)
-    classes = layout.classes
-    sensors, terrain, labels, command = [], [], [], []
-    n_settle = int(round(SETTLE_S / env.dt))
-    for i in range(int(round(seconds / env.dt))):
+    channels, rate = env.sensor_channels, env.sensor_rate_hz
+
+    def action_of(i: int) -> tuple[np.ndarray, np.ndarray | None]:
         if robot == "rover":
-            action = np.array([speed / env.robot.max_speed, 0.0], np.float32)
-        else:
-            action, cmd6 = _quadruped_action(motion, speed, i * env.dt, setting)
+            return np.array([speed / env.robot.max_speed, 0.0], np.float32), None
+        return _quadruped_action(motion, speed, i * env.dt, setting)
+
+    streams, info = _record(env, layout, seconds, action_of)
+    if not streams["sensors"]:
+        raise ValueError(f"{robot} run with seed {seed} at {speed} m/s recorded nothing: it "
+                         f"ended ({info['termination']}) within the {SETTLE_S:g} s settle")
+    attrs = {"speed": speed, "seed": seed, "motion": motion, "robot": robot,
+             "variant": variant or ("jackal" if robot == "rover" else "default"),
+             "termination": info["termination"]}
+    if setting is not None:
+        attrs.update(speed=setting["speed_factor"] * speed, commanded_speed=speed, gait=setting)
+    return {**{k: np.concatenate(v) for k, v in streams.items()}, "attrs": attrs,
+            "_channels": channels, "_rate": rate}
+
+
+def record_replay(material: str, motion: np.ndarray, rate_hz: float, seed: int,
+                  variant: str | None = None, material_variation: float | None = None,
+                  margin_m: float = 2.0) -> dict:
+    """The rover on one material driven through a logged motion: ``motion [n, 2]`` (forward
+    speed m/s, yaw rate rad/s, sampled at ``rate_hz``; e.g. the mean wheel speed and the
+    low-passed gyro of a real recording), commanded through the env's velocity mode and
+    yaw-rate loop without the lane assist, after the settle standing still. So a simulated
+    drive turns, stops and speeds up as the recording did. (Its wheel speeds are not
+    replayed: how much a skid-steer turns for a wheel-speed difference depends on the ground
+    and the tyres, which is what the simulator would have to get right first.) The patch is
+    sized from the path plus ``margin_m`` and a tenth of the path length; the lane-offset
+    termination is off. Returns a dataset run dict as :func:`record_run` (``motion``
+    "replay")."""
+    from terrain_env.envs.rover import RoverEnv
+    from terrain_env.robots.rover import get_rover
+
+    m = np.asarray(motion, np.float64)
+    if m.ndim != 2 or m.shape[1] != 2 or len(m) < 2 or not np.all(np.isfinite(m)):
+        raise ValueError(f"motion must be a finite [n >= 2, 2] array of forward speed (m/s) "
+                         f"and yaw rate (rad/s), got shape {m.shape}")
+    if not (isinstance(rate_hz, numbers.Real) and math.isfinite(rate_hz) and rate_hz > 0):
+        raise ValueError(f"rate_hz must be a positive number, got {rate_hz!r}")
+    rob = get_rover(variant or "jackal")
+    v = np.clip(m[:, 0], -rob.max_speed, rob.max_speed)
+    om = np.clip(m[:, 1], -rob.max_yaw_rate, rob.max_yaw_rate)
+    psi = np.cumsum(om) / rate_hz
+    x, y = np.cumsum(v * np.cos(psi)) / rate_hz, np.cumsum(v * np.sin(psi)) / rate_hz
+    pad = margin_m + 0.1 * float(np.abs(v).sum()) / rate_hz
+    layout = TerrainLayout.from_spec({
+        "kind": "stripes", "materials": [material], "length_m": max(float(x.max()), 0.0) + pad,
+        "width_m": 2.0 * (float(np.abs(y).max()) + pad),
+        "lead_in_m": max(0.0, -float(x.min())) + pad})
+    seconds = SETTLE_S + len(m) / rate_hz
+    kw = {} if material_variation is None else {"material_variation": material_variation}
+    env = RoverEnv(layout=layout, robot=variant or "jackal", action_mode="velocity",
+                   lane_assist=False,
+                   task_config={"max_lane_offset_m": 1e6, "time_limit_s": seconds + 1.0}, **kw)
+    env.reset(seed=seed)
+    channels, rate = env.sensor_channels, env.sensor_rate_hz
+    n_settle, still = int(round(SETTLE_S / env.dt)), np.zeros(2, np.float32)
+    a = np.stack([v / rob.max_speed, om / rob.max_yaw_rate], axis=1).astype(np.float32)
+
+    def action_of(i: int) -> tuple[np.ndarray, None]:
+        k = int((i - n_settle) * env.dt * rate_hz)
+        return (still if k < 0 else a[min(k, len(a) - 1)]), None
+
+    streams, info = _record(env, layout, seconds, action_of)
+    if not streams["sensors"]:
+        raise ValueError(f"replay with seed {seed} on {material!r} recorded nothing: it ended "
+                         f"({info['termination']}) within the {SETTLE_S:g} s settle")
+    attrs = {"speed": float(np.abs(v).mean()), "seed": seed, "motion": "replay",
+             "robot": "rover", "variant": variant or "jackal",
+             "termination": info["termination"]}
+    return {**{k: np.concatenate(v) for k, v in streams.items()}, "attrs": attrs,
+            "_channels": channels, "_rate": rate}
+
+
+def _record(env, layout: TerrainLayout, seconds: float, action_of) -> tuple[dict, dict]:
+    """Step ``env`` (reset) for ``seconds`` with ``action_of(step) -> (action, 6-D command or
+    None: the rover's own commanded vx and wz)``; the streams after the settle and the last
+    ``info``. The env is closed."""
+    classes = layout.classes
+    streams: dict[str, list] = {"sensors": [], "terrain": [], "labels": [], "command": []}
+    n_settle = int(round(SETTLE_S / env.dt))
+    info: dict = {"termination": None}
+    for i in range(int(round(seconds / env.dt))):
+        action, cmd6 = action_of(i)
         _, _, term, trunc, info = env.step(action)
         if i >= n_settle:
             pos = env._substep_positions()
@@ -198,34 +277,20 @@ def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, 
             glob = np.array([classes.index(names[k]) if k >= 0 else -1 for k in ids])
             keep = glob >= 0
             s = info["sensors"][keep]
-            sensors.append(s)
-            terrain.append(glob[keep])
-            labels.append(env.arena.label_table[ids[keep]])
-            if robot == "rover":
+            streams["sensors"].append(s)
+            streams["terrain"].append(glob[keep])
+            streams["labels"].append(env.arena.label_table[ids[keep]])
+            if cmd6 is None:
                 ch = env.sensor_channels
                 c = np.zeros((len(s), 6), np.float32)
                 c[:, 0], c[:, 5] = s[:, ch.index("cmd_vx")], s[:, ch.index("cmd_wz")]
             else:
                 c = np.broadcast_to(cmd6, (len(s), 6))
-            command.append(c)
+            streams["command"].append(c)
         if term or trunc:
             break
-    channels = env.sensor_channels
-    rate = env.sensor_rate_hz
     env.close()
-    if not sensors:
-        raise ValueError(f"{robot} run with seed {seed} at {speed} m/s recorded nothing: it "
-                         f"ended ({info['termination']}) within the {SETTLE_S:g} s settle")
-    attrs = {"speed": speed, "seed": seed, "motion": motion, "robot": robot,
-             "variant": variant or ("jackal" if robot == "rover" else "default"),
-             "termination": info["termination"]}
-    if setting is not None:
-        attrs.update(speed=setting["speed_factor"] * speed, commanded_speed=speed, gait=setting)
-    return {
-        "sensors": np.concatenate(sensors), "terrain": np.concatenate(terrain),
-        "labels": np.concatenate(labels), "command": np.concatenate(command),
-        "attrs": attrs, "_channels": channels, "_rate": rate,
-    }
+    return streams, info
 
 
 def collect(robot: str, layout: str | dict, speeds: Sequence[float], runs: int, seconds: float,

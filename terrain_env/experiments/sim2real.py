@@ -10,9 +10,15 @@ are measured on data the other side never saw:
   real test set. A ``materials.json`` given with ``materials`` must hold the same split (another
   data set's fit would leak its calibration runs into the test).
 * **Simulated drives**: per class, its mapped material (the fitted one inside
-  :func:`~terrain_env.experiments.calibrate.calibrated` when ``materials`` is given) at
-  ``speeds`` quantiles of the wheel speeds of the calibration half's moving runs, ``runs``
-  drives per speed of ``seconds`` after the settle. Training drives use train-block seeds
+  :func:`~terrain_env.experiments.calibrate.calibrated` when ``materials`` is given).
+  ``drives="replay"`` (the default) replays each real run's motion (mean wheel speed, yaw
+  rate of its gyro after a :data:`MOTION_SMOOTH_S` moving average) in pieces of up to
+  ``seconds``, ``runs`` drives a piece: training drives replay the calibration half, test
+  drives the evaluation half. The real runs turn, stop and turn on the spot, and the gyro's
+  yaw rate is what the classifiers read most; straight drives teach a classifier a motion no
+  real run has. ``drives="lane"`` drives along the lane at ``speeds`` quantiles of the wheel
+  speeds of the calibration half's moving runs, ``runs`` drives per speed of ``seconds``
+  after the settle. Training drives use train-block seeds
   (:data:`TRAIN_SEED0` on), the real-to-sim test drives report-block seeds
   (:data:`TEST_SEED0` on). Each stream is taken in the real data's channel order and resampled
   to its rate (100 Hz) with the online classifier's causal resampler; with motor channels the
@@ -60,6 +66,10 @@ CHANNEL_SETS = ("imu", "imu+motor")
 IMU = ("gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z")  # the real data's order
 MOTOR = ("curL", "curR", "velL", "velR")
 DIRECTIONS = ("sim2real", "real2sim", "real2real", "sim2sim", "sim2cal")
+#: how the simulated drives move: "replay" the real runs' motion (forward speed and yaw rate),
+#: or "lane": straight along the lane at quantiles of the real wheel speeds
+DRIVES = ("replay", "lane")
+MOTION_SMOOTH_S = 0.5  # moving average of the real gyro's yaw rate: turning, not vibration
 PLOTTED = ("sim2real", "real2sim")  # the transfers: a confusion-matrix PNG each
 TRAIN_SEED0 = 0  # train block: the drives classifiers learn from
 TEST_SEED0 = 20_000  # report block: the drives real-trained classifiers are scored on
@@ -83,6 +93,10 @@ class Plan:
     vibration: ChassisVibration | None = None
     #: the drives' ``material_variation`` (run-to-run variability; 0: none)
     variation: float = 1.0
+    #: how the drives move (:data:`DRIVES`)
+    drives: str = "replay"
+    #: drives per speed (lane) or per replayed piece of a real run
+    runs: int = 1
 
 
 def parse_methods(methods: str | Sequence[str] | Mapping[str, dict], channel_set: str
@@ -124,18 +138,22 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
                    classes: Sequence[str] | None = None,
                    mapping: str | Mapping[str, str] | None = None,
                    materials: str | os.PathLike | None = None, channels: str = "imu",
-                   seconds: float = 20.0, speeds: int = 4, runs: int = 2, workers: int = 1,
-                   seed: int = 0, variation: float | None = None) -> Plan:
+                   seconds: float = 20.0, speeds: int = 4, runs: int | None = None,
+                   workers: int = 1, seed: int = 0, variation: float | None = None,
+                   drives: str = "replay") -> Plan:
     """Every input checked, each bad one a ValueError naming it (no data read, nothing run).
-    ``variation``: the drives' ``material_variation`` (None: the env's default)."""
+    ``variation``: the drives' ``material_variation`` (None: the env's default); ``drives``:
+    one of :data:`DRIVES`; ``runs``: drives per speed or replayed piece (None: 2 lane, 1
+    replay)."""
     from classifiers.borealtc import PAPER_WINDOW_S
     from terrain_env.envs.variation import DEFAULT_VARIATION, MAX_VARIATION
     from terrain_env.utils.checks import check_real
     from terrain_env.utils.limits import MAX_PARALLEL, MAX_RUN_S, MAX_RUNS, MAX_SEED
-    from terrain_env.utils.seeds import check_block
 
     if channels not in CHANNEL_SETS:
         raise ValueError(f"channels must be one of {list(CHANNEL_SETS)}, got {channels!r}")
+    if drives not in DRIVES:
+        raise ValueError(f"drives must be one of {list(DRIVES)}, got {drives!r}")
     root, table = cal.check_real_classes(robot, dataset, root, classes, mapping, "sim2real",
                                          "compare", min_classes=2, need_files=True)
     names = list(table)
@@ -145,14 +163,14 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
         raise ValueError(f"seconds must be in [{PAPER_WINDOW_S + 0.3:g}, {MAX_RUN_S:g}] (a "
                          f"{PAPER_WINDOW_S:g} s window after the settle), got {seconds!r}")
     _whole("speeds", speeds, 1, MAX_SPEEDS)
+    runs = default_runs(drives) if runs is None else runs
     _whole("runs per speed", runs, 1, MAX_RUNS)
     _whole("workers", workers, 1, MAX_PARALLEL)
     _whole("seed", seed, 0, MAX_SEED)
     variation = check_real("variation", DEFAULT_VARIATION if variation is None else variation,
                            0.0, hi=MAX_VARIATION)
-    n = len(names) * speeds * runs
-    check_block(TRAIN_SEED0, n, "train", "training drive seeds")
-    check_block(TEST_SEED0, n, "report", "test drive seeds")
+    if drives == "lane":  # a replay's count is known once the runs are read (_check_seeds)
+        _check_seeds(len(names) * speeds * runs)
     fitted: dict[str, TerrainMaterial] = {}
     path, vibration = None, None
     if materials is not None:
@@ -170,7 +188,19 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
         vibration = load_vibration(path)
     return Plan(robot, root, names, table, plan_methods,
                 IMU + (MOTOR if channels == "imu+motor" else ()), path, fitted, vibration,
-                float(variation))
+                float(variation), drives, runs)
+
+
+def default_runs(drives: str) -> int:
+    """Drives per speed (lane) or per replayed piece when none is given."""
+    return 1 if drives == "replay" else 2
+
+
+def _check_seeds(n: int) -> None:
+    from terrain_env.utils.seeds import check_block
+
+    check_block(TRAIN_SEED0, n, "train", "training drive seeds")
+    check_block(TEST_SEED0, n, "report", "test drive seeds")
 
 
 def sim2real_paths(out: str | os.PathLike, methods: Sequence[str]) -> list[Output]:
@@ -261,6 +291,7 @@ def _drive(job: tuple) -> dict:
     "termination": ...}``. Module-level for the executors; the material travels with the job
     and is put in place here (so fitted materials reach worker processes)."""
     robot, material, speed, seconds, seed, channels, motor_rate, vibration, variation = job
+    from terrain_env.experiments.collect import record_replay
     from terrain_env.experiments.reproduce.common import record_session
     from terrain_env.robots.rover.model import get_rover, robot_vibration
 
@@ -268,8 +299,12 @@ def _drive(job: tuple) -> dict:
         vibration = get_rover(robot).vibration
     with cal.calibrated({material.name: material}), robot_vibration(robot, vibration):
         try:
-            rec = record_session("rover", material.name, speed, seconds, seed, variant=robot,
-                                 material_variation=variation)
+            if isinstance(speed, np.ndarray):  # a real run's motion at cal.RATE_HZ
+                rec = record_replay(material.name, speed, cal.RATE_HZ, seed, variant=robot,
+                                    material_variation=variation)
+            else:
+                rec = record_session("rover", material.name, speed, seconds, seed,
+                                     variant=robot, material_variation=variation)
         except ValueError as e:
             return {"x": None, "termination": f"failed: {e}"}
     names = list(rec["_channels"])
@@ -293,6 +328,36 @@ def _jobs(plan: Plan, mats: Mapping[str, TerrainMaterial], speeds: Mapping[str, 
     return jobs
 
 
+def _replay_jobs(plan: Plan, mats: Mapping[str, TerrainMaterial], data, split, half: str,
+                 seconds: float, runs: int, seed0: int, motor_rate: float,
+                 min_s: float) -> list[tuple]:
+    """``runs`` drives per piece of every ``half`` run, cut into pieces of at most
+    ``seconds`` (pieces under ``min_s`` dropped): each replays the piece's motion, the mean
+    wheel speed and the yaw rate of the gyro after a :data:`MOTION_SMOOTH_S` moving average."""
+    from scipy.ndimage import uniform_filter1d
+
+    ch, rate = list(data.channels), float(data.sample_rate_hz)
+    by_id = {r["attrs"]["run_id"]: r for r in data.runs}
+    n, short = max(2, int(round(seconds * rate))), int(round(min_s * rate))
+    jobs, k = [], 0
+    for c in plan.classes:
+        for rid in split[c][half]:
+            x = np.asarray(by_id[rid]["sensors"], np.float64)
+            v = 0.5 * (x[:, ch.index("velL")] + x[:, ch.index("velR")])
+            wz = uniform_filter1d(x[:, ch.index("gyro_z")],
+                                  max(1, int(round(MOTION_SMOOTH_S * rate))), mode="nearest")
+            motion = np.stack([v, wz], axis=1)
+            for start in range(0, len(x), n):
+                piece = motion[start:start + n]
+                if len(piece) < max(short, 2):
+                    continue
+                for _ in range(runs):
+                    jobs.append((plan.robot, mats[c], piece, len(piece) / rate, seed0 + k,
+                                 plan.channels, motor_rate, plan.vibration, plan.variation))
+                    k += 1
+    return jobs
+
+
 def _sim_set(jobs: list[tuple], results: list[dict], plan: Plan, W: int, H: int
              ) -> tuple[np.ndarray, np.ndarray, list[dict]]:
     """Windows and labels of the drives, and one line per drive for the report."""
@@ -306,7 +371,8 @@ def _sim_set(jobs: list[tuple], results: list[dict], plan: Plan, W: int, H: int
             w = _windows(x, W, H)
             X.append(w)
             y += [cls] * len(w)
-        log.append({"class": cls, "material": job[1].name, "speed": job[2], "seed": job[4],
+        speed = float(np.abs(job[2][:, 0]).mean()) if isinstance(job[2], np.ndarray) else job[2]
+        log.append({"class": cls, "material": job[1].name, "speed": speed, "seed": job[4],
                     "windows": int(0 if not n else len(X[-1])),
                     "termination": res["termination"]})
     short = [c for c in plan.classes if c not in set(y)]
@@ -362,9 +428,10 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
              methods: str | Sequence[str] | Mapping[str, dict] = DEFAULT_METHODS,
              classes: Sequence[str] | None = None, mapping: str | Mapping[str, str] | None = None,
              materials: str | os.PathLike | None = None, channels: str = "imu",
-             seconds: float = 20.0, speeds: int = 4, runs: int = 2, workers: int = 1,
-             seed: int = 0, variation: float | None = None, force: bool = False,
-             log: Callable[[str], None] = print) -> dict:
+             seconds: float = 20.0, speeds: int = 4, runs: int | None = None,
+             workers: int = 1, seed: int = 0, variation: float | None = None,
+             drives: str = "replay",
+             force: bool = False, log: Callable[[str], None] = print) -> dict:
     """Run both transfers; write ``out/sim2real.{md,csv,json}``, a confusion PNG per method and
     transfer and ``out/real_<method>.safetensors``. Returns the ``sim2real.json`` document.
     ``variation``: the simulated drives' ``material_variation`` (None: the env's default, the
@@ -376,7 +443,7 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
     from terrain_env.wrappers.belief import attach_class_map
 
     plan = check_sim2real(robot, dataset, root, methods, classes, mapping, materials, channels,
-                          seconds, speeds, runs, workers, seed, variation)
+                          seconds, speeds, runs, workers, seed, variation, drives)
     check_outputs(sim2real_paths(out, list(plan.methods)),
                   {"--root": plan.root, "--materials": plan.materials}, force, "force=True")
     began = time.perf_counter()
@@ -390,11 +457,21 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
     # fitted materials by name inside the block, the catalogue's outside it
     mats = {c: plan.fitted.get(plan.mapping[c], get_material(plan.mapping[c]))
             for c in plan.classes}
-    train_jobs = _jobs(plan, mats, drive, seconds, runs, TRAIN_SEED0, motor_rate)
-    test_jobs = _jobs(plan, mats, drive, seconds, runs, TEST_SEED0, motor_rate)
+    if plan.drives == "replay":  # training: the calibration half's motions; test: the other's
+        min_s = PAPER_WINDOW_S + 0.1
+        train_jobs = _replay_jobs(plan, mats, data, split, "calibration", seconds, plan.runs,
+                                  TRAIN_SEED0, motor_rate, min_s)
+        test_jobs = _replay_jobs(plan, mats, data, split, "evaluation", seconds, plan.runs,
+                                 TEST_SEED0, motor_rate, min_s)
+        _check_seeds(max(len(train_jobs), len(test_jobs)))
+        what = f"replays of the real runs' motion in pieces of up to {seconds:g} s"
+    else:
+        train_jobs = _jobs(plan, mats, drive, seconds, plan.runs, TRAIN_SEED0, motor_rate)
+        test_jobs = _jobs(plan, mats, drive, seconds, plan.runs, TEST_SEED0, motor_rate)
+        what = f"lane drives of {seconds:g} s"
     log(f"real: {len(cal_runs)} calibration runs ({len(y_cal)} windows), {len(eval_runs)} "
         f"evaluation runs ({len(y_eval)} windows); simulating {len(train_jobs)} + "
-        f"{len(test_jobs)} drives of {seconds:g} s")
+        f"{len(test_jobs)} {what}")
     t0 = time.perf_counter()
     with make_executor("local", workers) as ex:
         train_res = ex.map(_drive, train_jobs)
@@ -455,7 +532,8 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
            "channels": list(plan.channels), "rate_hz": rate, "motor_hold_hz":
            motor_rate if any(c in MOTOR for c in plan.channels) else None,
            "window_s": PAPER_WINDOW_S, "hop_s": PAPER_HOP_S,
-           "settings": {"seconds": float(seconds), "speeds": speeds, "runs_per_speed": runs,
+           "settings": {"drives": plan.drives, "seconds": float(seconds), "speeds": speeds,
+                        "runs_per_speed": plan.runs,
                         "seed": seed, "material_variation": plan.variation,
                         "train_seeds": [TRAIN_SEED0, TRAIN_SEED0 + len(train_jobs) - 1],
                         "test_seeds": [TEST_SEED0, TEST_SEED0 + len(test_jobs) - 1]},
@@ -490,6 +568,16 @@ def _pct(x: float | None) -> str:
         else f"{100 * x:.1f}"
 
 
+def _drives_text(s: Mapping[str, Any]) -> str:
+    if s.get("drives", "lane") == "replay":
+        return (f"the motion of every real run (mean wheel speed, yaw rate of the gyro after a "
+                f"{MOTION_SMOOTH_S:g} s moving average) replayed in pieces of up to "
+                f"{s['seconds']:g} s, {s['runs_per_speed']} drive(s) a piece: training drives "
+                f"the calibration half's, test drives the evaluation half's")
+    return (f"{s['seconds']:g} s each along the lane, {s['runs_per_speed']} per speed, at up "
+            f"to {s['speeds']} quantiles of the calibration half's wheel speeds")
+
+
 def report(doc: Mapping[str, Any]) -> str:
     """``sim2real.md``: both transfers per method beside their references, then per class."""
     s = doc["settings"]
@@ -499,10 +587,9 @@ def report(doc: Mapping[str, Any]) -> str:
     lines = [f"# Sim to real and back: {doc['robot']} on {doc['dataset']}", "",
              f"Classes and materials: {mats}. Channels: {', '.join(doc['channels'])} at "
              f"{doc['rate_hz']:g} Hz; windows of {doc['window_s']:g} s every "
-             f"{doc['hop_s']:g} s. Simulated drives: {s['seconds']:g} s each, "
-             f"material_variation {s.get('material_variation', 0.0):g}, "
-             f"{s['runs_per_speed']} per speed, at up to {s['speeds']} quantiles of the "
-             f"calibration half's wheel speeds; training seeds {s['train_seeds'][0]}-"
+             f"{doc['hop_s']:g} s. Simulated drives: {_drives_text(s)}, "
+             f"material_variation {s.get('material_variation', 0.0):g}; training seeds "
+             f"{s['train_seeds'][0]}-"
              f"{s['train_seeds'][1]}, test seeds {s['test_seeds'][0]}-{s['test_seeds'][1]}. "
              f"Real windows: {doc['real_windows']['calibration']} of the calibration half "
              f"(training), {doc['real_windows']['evaluation']} of the evaluation half (the only "
@@ -531,9 +618,11 @@ def report(doc: Mapping[str, Any]) -> str:
             lines.append(f"| {m} | " + " | ".join(_pct(rec.get(c)) for c in doc["classes"])
                          + " |")
         lines += ["", *(f"![{m} {d}](confusion_{m}_{d}.png)" for m in doc["methods"]), ""]
-    lines += ["## Drive speeds (m/s)", "", "| class | material | speeds |", "| --- | --- | --- |"]
-    for c, v in doc["drive_speeds"].items():
-        lines.append(f"| {c} | {doc['mapping'][c]} | {', '.join(f'{x:.2f}' for x in v)} |")
+    if s.get("drives", "lane") == "lane":
+        lines += ["## Drive speeds (m/s)", "", "| class | material | speeds |",
+                  "| --- | --- | --- |"]
+        for c, v in doc["drive_speeds"].items():
+            lines.append(f"| {c} | {doc['mapping'][c]} | {', '.join(f'{x:.2f}' for x in v)} |")
     ended = [d for side in ("train", "test") for d in doc["drives"][side] if d["termination"]]
     lines += ["", f"{len(ended)} drive(s) ended before their time"
               + (": " + "; ".join(f"{d['class']} seed {d['seed']} {d['termination']}"
@@ -544,6 +633,6 @@ def report(doc: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["CHANNEL_SETS", "DEFAULT_METHODS", "DIRECTIONS", "FORMAT", "ROBOTS",
+__all__ = ["CHANNEL_SETS", "DEFAULT_METHODS", "DIRECTIONS", "DRIVES", "FORMAT", "ROBOTS",
            "check_sim2real", "csv_text", "parse_methods", "plot_confusion", "report", "score",
            "sim2real", "sim2real_paths"]
