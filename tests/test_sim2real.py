@@ -247,3 +247,19 @@ def test_on_borealtc_the_split_is_calibrate_sims_and_the_speeds_are_real() -> No
         assert h == cal.calibration_split({c: h["calibration"] + h["evaluation"]})[c]
         assert not set(h["calibration"]) & set(h["evaluation"])
         assert all(cal.MIN_SPEED <= v < 1.0 for v in speeds[c])
+
+
+def test_the_motion_only_control_replays_every_class_on_one_ground(made_up_root, capsys) -> None:
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "motion_only.py"
+    spec = importlib.util.spec_from_file_location("motion_only", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        mod.main([str(made_up_root), "--methods", "rf-tdf", "--seconds", "2.5"])
+    out = capsys.readouterr().out
+    assert "4 replays of the calibration half on asphalt" in out
+    assert "| method | motion only: sim -> real balanced % | ASPHALT | ICE |" in out
+    assert "| rf-tdf |" in out and "chance: 50.0 %" in out
