@@ -261,5 +261,7 @@ def test_the_motion_only_control_replays_every_class_on_one_ground(made_up_root,
         mod.main([str(made_up_root), "--methods", "rf-tdf", "--seconds", "2.5"])
     out = capsys.readouterr().out
     assert "4 replays of the calibration half on asphalt" in out
-    assert "| method | motion only: sim -> real balanced % | ASPHALT | ICE |" in out
-    assert "| rf-tdf |" in out and "chance: 50.0 %" in out
+    assert "4 replays of the evaluation half on asphalt" in out
+    assert "| method | direction | balanced | ASPHALT | ICE |" in out
+    assert "| rf-tdf | sim -> real |" in out and "| rf-tdf | real -> sim |" in out
+    assert "chance: 50.0 %" in out
