@@ -274,6 +274,33 @@ def expected_calibration_error(proba: np.ndarray, y: np.ndarray, n_bins: int = 1
     return float(ece)
 
 
+def ece_interval(proba: np.ndarray, y: np.ndarray, groups: np.ndarray, n_bins: int = 15,
+                 n_boot: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[float, float]:
+    """Percentile-bootstrap interval of :func:`expected_calibration_error` over ``groups``
+    (run ids): whole runs are resampled, since windows of one run share its errors and a
+    window bootstrap would be far too narrow."""
+    p = np.asarray(proba, dtype=np.float64)
+    yi = _as_index(y, p.shape[1])
+    g = np.asarray(groups)
+    if len(g) != len(p):
+        raise ValueError(f"groups has {len(g)} entries for {len(p)} windows")
+    if not 0 < level < 1 or n_boot < 1:
+        raise ValueError(f"level must be in (0, 1) and n_boot >= 1, got {level!r}, {n_boot!r}")
+    conf = p.max(axis=1)
+    gap = (p.argmax(axis=1) == yi) - conf
+    edges = np.linspace(0.0, 1.0, n_bins + 1)
+    b = np.clip(np.searchsorted(edges, conf, side="left") - 1, 0, n_bins - 1)  # (lo, hi]
+    runs, gi = np.unique(g, return_inverse=True)
+    gaps = np.zeros((len(runs), n_bins))
+    np.add.at(gaps, (gi, b), gap)  # per run and bin: the sum of accuracy - confidence
+    sizes = np.bincount(gi, minlength=len(runs)).astype(np.float64)
+    rng = np.random.default_rng(seed)
+    w = rng.multinomial(len(runs), np.full(len(runs), 1.0 / len(runs)), size=n_boot)
+    eces = np.abs(w @ gaps).sum(axis=1) / (w @ sizes)
+    lo, hi = np.quantile(eces, [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)
+
+
 def brier_score(proba: np.ndarray, y: np.ndarray) -> float:
     """Mean over windows of the squared error between the probabilities and the one-hot truth."""
     p = np.asarray(proba, dtype=np.float64)

@@ -28,7 +28,7 @@ import numpy as np
 
 import classifiers
 from classifiers import borealtc
-from classifiers.calibration import calibration_metrics
+from classifiers.calibration import calibration_metrics, ece_interval
 from classifiers.data import Dataset, group_kfold, load_dataset, make_windows
 from classifiers.novelty import auroc, check_novelty_method, fpr_at_tpr, running_mean
 
@@ -133,13 +133,14 @@ def calibration_eval(data: Dataset | str | os.PathLike, methods: Sequence[str] =
         per_fold: dict = {k: [] for k in [None, *kinds]}
         pooled: dict = {k: [] for k in [None, *kinds]}
         chosen: dict = {k: [] for k in kinds}  # the map each fold's fit ended with
-        truth = []
-        for Xtr, ytr, Xte, yte, gtr, _ in splits:
+        truth, runs = [], []
+        for Xtr, ytr, Xte, yte, gtr, gte in splits:
             clf = classifiers.make(name, sample_rate_hz=data.sample_rate_hz,
                                    channels=data.channels, random_state=random_state, **kw)
             clf.fit(Xtr, ytr, calibration=kinds[0], groups=gtr, **_fit_kwargs(cv))
             idx = np.searchsorted(clf.classes_, yte)
             truth.append(idx)
+            runs.append(np.asarray(gte))
             for kind in [None, *kinds]:
                 p = clf._recalibrate(kind).predict_proba(Xte)
                 if kind is not None:
@@ -148,8 +149,9 @@ def calibration_eval(data: Dataset | str | os.PathLike, methods: Sequence[str] =
                 m["accuracy"] = float(np.mean(p.argmax(1) == idx))
                 per_fold[kind].append(m)
                 pooled[kind].append(p)
-        y_all = np.concatenate(truth)
+        y_all, g_all = np.concatenate(truth), np.concatenate(runs)
         raw_pool = calibration_metrics(np.concatenate(pooled[None]), y_all, n_bins=15)
+        raw_ci = ece_interval(np.concatenate(pooled[None]), y_all, g_all, seed=random_state)
         for kind in kinds:
             row = {"method": name, "calibration": kind, "cv": cv, "folds": len(splits),
                    "chosen": chosen[kind]}
@@ -160,6 +162,9 @@ def calibration_eval(data: Dataset | str | os.PathLike, methods: Sequence[str] =
             for key in ("ece", "brier", "nll"):
                 row[f"{key}_raw_pooled"] = float(raw_pool[key])
                 row[f"{key}_calibrated_pooled"] = float(cal_pool[key])
+            row["ece_raw_pooled_ci"] = list(raw_ci)
+            row["ece_calibrated_pooled_ci"] = list(ece_interval(
+                np.concatenate(pooled[kind]), y_all, g_all, seed=random_state))
             rows.append(row)
     return rows
 
@@ -344,8 +349,9 @@ def format_open_set(rows: list[dict]) -> str:
 def format_calibration(rows: list[dict]) -> str:
     """Markdown table of :func:`calibration_eval` rows: each metric before -> after (``auto``:
     with the map each fold chose)."""
-    lines = ["| method | calibration | folds | accuracy | ECE (15 bins) | ECE, pooled folds | "
-             "Brier | NLL |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["| method | calibration | folds | accuracy | ECE (15 bins) | ECE, pooled folds "
+             "[95 % over runs] | Brier | NLL |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         how = r["calibration"] + (f" ({r['cv']}-fold cross-fit)" if r.get("cv") else "")
         if r["calibration"] == "auto" and r.get("chosen"):
@@ -353,7 +359,10 @@ def format_calibration(rows: list[dict]) -> str:
         cells = [f"{r[f'{k}_raw']:.3f} -> {r[f'{k}_calibrated']:.3f}"
                  for k in ("accuracy", "ece")]
         if "ece_raw_pooled" in r:
-            cells.append(f"{r['ece_raw_pooled']:.3f} -> {r['ece_calibrated_pooled']:.3f}")
+            ci = (f" [{r['ece_calibrated_pooled_ci'][0]:.3f}, "
+                  f"{r['ece_calibrated_pooled_ci'][1]:.3f}]" if "ece_calibrated_pooled_ci" in r
+                  else "")
+            cells.append(f"{r['ece_raw_pooled']:.3f} -> {r['ece_calibrated_pooled']:.3f}{ci}")
         else:
             cells.append("-")
         cells += [f"{r[f'{k}_raw']:.3f} -> {r[f'{k}_calibrated']:.3f}" for k in ("brier", "nll")]

@@ -196,6 +196,8 @@ def test_one_fit_per_fold_serves_every_calibration_map() -> None:
         assert r["ece_raw"] == rows[0]["ece_raw"] and r["ece_raw_pooled"] == \
             rows[0]["ece_raw_pooled"]
         assert 0 <= r["ece_calibrated_pooled"] <= 1 and r["cv"] == 2
+        lo, hi = r["ece_calibrated_pooled_ci"]
+        assert 0 <= lo <= hi <= 1 and r["ece_raw_pooled_ci"] == rows[0]["ece_raw_pooled_ci"]
     assert rows[0]["accuracy_calibrated"] == rows[0]["accuracy_raw"]
     with pytest.raises(ValueError, match="calibration must be one or more of"):
         calibration_eval(data, ["svm-fft"], ["plat"])
@@ -203,3 +205,25 @@ def test_one_fit_per_fold_serves_every_calibration_map() -> None:
     clf = classifiers.make("svm-fft", sample_rate_hz=RATE, channels=CHANNELS).fit(X, y)
     with pytest.raises(ValueError, match="no held-out outputs kept"):
         clf._recalibrate("temperature")
+
+
+def test_the_ece_interval_resamples_whole_runs() -> None:
+    """Windows of one run share its errors: an interval over runs holds the point estimate,
+    and is wider than one that treats every window as its own run."""
+    from classifiers.calibration import ece_interval, expected_calibration_error
+
+    rng = np.random.default_rng(0)
+    runs, per = 12, 200
+    groups = np.repeat(np.arange(runs), per)
+    conf = np.repeat(rng.uniform(0.55, 0.95, runs), per)  # a confidence per run
+    right = rng.uniform(size=len(conf)) < np.repeat(rng.uniform(0.4, 1.0, runs), per)
+    y = np.where(right, 0, 1)
+    p = np.stack([conf, 1 - conf], axis=1)
+    ece = expected_calibration_error(p, y)
+    lo, hi = ece_interval(p, y, groups)
+    assert lo <= ece <= hi
+    w_lo, w_hi = ece_interval(p, y, np.arange(len(y)))
+    assert hi - lo > 2 * (w_hi - w_lo)
+    assert ece_interval(p, y, groups) == (lo, hi)  # seeded
+    with pytest.raises(ValueError, match="groups has 5 entries for 2400 windows"):
+        ece_interval(p, y, groups[:5])
