@@ -19,7 +19,7 @@ OUT=${2:-runs/husky_real_belief}
 mkdir -p "$OUT"
 if [ ! -f "$OUT/sim2real/real_rf-tdf.safetensors" ]; then
   terrain-env sim2real --robot husky --dataset borealtc --root "$ROOT" \
-      --methods svm-fft,rf-tdf --drives lane --seconds 6 --speeds 2 --runs-per-speed 1 \
+      --methods svm-fft,rf-tdf --seconds 6 --speeds 2 --runs-per-speed 1 \
       --out "$OUT/sim2real"
 fi
 LAYOUT='{"kind": "stripes", "materials": ["asphalt", "flooring", "ice", "sandy_loam", "deep_snow"], "length_m": 6.0, "shuffle": true}'

@@ -1,7 +1,7 @@
 """How much of sim-to-real comes from the way each class was driven, not from the ground.
 
-``terrain-env sim2real`` replays each real run's motion (speed, turning) on its class's
-material. Here every class's runs are replayed on one material (``--material``): a
+``terrain-env sim2real --drives replay`` replays each real run's motion (speed, turning) on
+its class's material. Here every class's runs are replayed on one material (``--material``): a
 classifier trained on these drives can tell the classes apart only by how they were driven.
 Its balanced accuracy on the real evaluation half is what the driving pattern alone transfers
 (chance: 1 / classes); what ``sim2real`` scores above it is the ground's share. The other way,

@@ -32,7 +32,7 @@ def test_a_tiny_run_writes_every_file_and_the_model_runs_in_the_loop(made_up_roo
     out = tmp_path / "s2r"
     code, stdout, err = cli(["sim2real", "--robot", "husky", "--root", str(made_up_root),
                              "--methods", "svm-fft,rf-tdf", "--seconds", "2.5", "--speeds", "1",
-                             "--runs-per-speed", "1", "--drives", "lane", "--out", str(out)])
+                             "--runs-per-speed", "1", "--out", str(out)])
     assert code == 0, err
     methods, directions = ("svm-fft", "rf-tdf"), ("sim2real", "real2sim")
     for m in methods:
@@ -91,10 +91,11 @@ def test_a_simulated_drive_is_held_as_the_real_logs_are() -> None:
 
 
 def test_replayed_drives_move_as_the_real_runs(made_up_root, tmp_path) -> None:
-    """Replay (the default): each real run's pieces are driven once, the calibration half's
-    for training and the evaluation half's for the real-to-sim test, at the run's speed."""
+    """Replay: each real run's pieces are driven once, the calibration half's for training
+    and the evaluation half's for the real-to-sim test, at the run's speed."""
     doc = s2r.sim2real("husky", made_up_root, tmp_path / "out", methods="rf-tdf",
-                       classes=["ICE", "ASPHALT"], seconds=2.5, log=lambda s: None)
+                       classes=["ICE", "ASPHALT"], seconds=2.5, drives="replay",
+                       log=lambda s: None)
     assert doc["settings"]["drives"] == "replay" and doc["settings"]["runs_per_speed"] == 1
     for side in ("train", "test"):  # 2 runs a class and half; 4 s runs: one piece of 2.5 s
         log = doc["drives"][side]
@@ -156,7 +157,7 @@ def _fitted_materials(path: Path, robot: str = "husky", split: dict | None = Non
     ({"channels": "imu+mag"}, "channels must be one of"),
     ({"seconds": 1.0}, "seconds must be in"),
     ({"runs": 0}, "runs per speed must be"),
-    ({"drives": "teleport"}, r"drives must be one of \[.replay., .lane.\]"),
+    ({"drives": "teleport"}, r"drives must be one of \[.lane., .replay.\]"),
     ({"variation": 4.0}, "variation must be"),
     ({"materials": "/no/such.json"}, "no such file"),
     ({"materials": "JACKAL"}, "fitted for the 'jackal'"),

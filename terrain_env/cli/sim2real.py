@@ -26,13 +26,14 @@ runs (the half calibrate-sim never fits on); and the reverse: train on the real 
 half, test on simulated drives. Held-out data of each kind gives the references (real -> real,
 sim -> sim).
 
-Drives: each class's material (fitted ones with --materials). --drives replay (the default)
-replays the motion of every real run, its mean wheel speed and the yaw rate of its gyro (0.5 s
-moving average), in pieces of up to --seconds: the calibration half's for training, the
-evaluation half's for the real -> sim test, so simulated drives turn, stop and speed up as the
-real ones did. --drives lane drives straight along the lane at --speeds quantiles of the
-calibration half's wheel speeds, --seconds long. --runs-per-speed drives per piece or speed
-(default 1 for replay, 2 for lane). Training drives on train-block seeds (0..), test drives on
+Drives: each class's material (fitted ones with --materials). --drives lane (the default)
+drives along the lane at --speeds quantiles of the calibration half's wheel speeds, --seconds
+long: every class driven alike. --drives replay replays the motion of every real run, its
+mean wheel speed and the yaw rate of its gyro (0.5 s moving average), in pieces of up to
+--seconds: the calibration half's for training, the evaluation half's for the real -> sim
+test, so simulated drives turn, stop and speed up as the real ones did (and each class's way
+of driving becomes a cue). --runs-per-speed drives per speed or piece (default 2 for lane, 1
+for replay). Training drives on train-block seeds (0..), test drives on
 report-block seeds (20000..). The simulated stream
 is resampled to the real rate (100 Hz); with --channels imu+motor the motor readings are held
 at the real motor rate, as the real logs hold them. Windows of 1.7 s every 0.1 s.
@@ -67,9 +68,9 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                    help="fitted materials from calibrate-sim (default: the catalogue's)")
     p.add_argument("--channels", choices=("imu", "imu+motor"), default="imu",
                    help="the streams the classifiers read")
-    p.add_argument("--drives", choices=("replay", "lane"), default="replay",
-                   help="replay the real runs' motion, or drive along the lane at their "
-                        "speeds")
+    p.add_argument("--drives", choices=("lane", "replay"), default="lane",
+                   help="drive along the lane at the real runs' speeds, or replay their "
+                        "motion")
     p.add_argument("--seconds", type=float_upto(3600.0), default=20.0, metavar="S",
                    help="seconds of each simulated drive (replay: the longest piece), after "
                         "a 0.5 s settle")

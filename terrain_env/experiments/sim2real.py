@@ -11,14 +11,17 @@ are measured on data the other side never saw:
   data set's fit would leak its calibration runs into the test).
 * **Simulated drives**: per class, its mapped material (the fitted one inside
   :func:`~terrain_env.experiments.calibrate.calibrated` when ``materials`` is given).
-  ``drives="replay"`` (the default) replays each real run's motion (mean wheel speed, yaw
-  rate of its gyro after a :data:`MOTION_SMOOTH_S` moving average) in pieces of up to
-  ``seconds``, ``runs`` drives a piece: training drives replay the calibration half, test
-  drives the evaluation half. The real runs turn, stop and turn on the spot, and the gyro's
-  yaw rate is what the classifiers read most; straight drives teach a classifier a motion no
-  real run has. ``drives="lane"`` drives along the lane at ``speeds`` quantiles of the wheel
+  ``drives="lane"`` (the default) drives along the lane at ``speeds`` quantiles of the wheel
   speeds of the calibration half's moving runs, ``runs`` drives per speed of ``seconds``
-  after the settle. Training drives use train-block seeds
+  after the settle: every class is driven alike, so a classifier can learn only the ground.
+  ``drives="replay"`` replays each real run's motion (mean wheel speed, yaw rate of its gyro
+  after a :data:`MOTION_SMOOTH_S` moving average) in pieces of up to ``seconds``, ``runs``
+  drives a piece: training drives replay the calibration half, test drives the evaluation
+  half. The real runs turn, stop and turn on the spot, and each class was driven its own way;
+  replayed, that way of driving becomes a cue in the simulated training set too, one that
+  does not carry from BorealTC's calibration half to its evaluation half
+  (``examples/motion_only.py``), and ``sim2cal`` is no fair judge between the two (it
+  scores the very runs whose motions were replayed). Training drives use train-block seeds
   (:data:`TRAIN_SEED0` on), the real-to-sim test drives report-block seeds
   (:data:`TEST_SEED0` on). Each stream is taken in the real data's channel order and resampled
   to its rate (100 Hz) with the online classifier's causal resampler; with motor channels the
@@ -66,9 +69,9 @@ CHANNEL_SETS = ("imu", "imu+motor")
 IMU = ("gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z")  # the real data's order
 MOTOR = ("curL", "curR", "velL", "velR")
 DIRECTIONS = ("sim2real", "real2sim", "real2real", "sim2sim", "sim2cal")
-#: how the simulated drives move: "replay" the real runs' motion (forward speed and yaw rate),
-#: or "lane": straight along the lane at quantiles of the real wheel speeds
-DRIVES = ("replay", "lane")
+#: how the simulated drives move: "lane": along the lane at quantiles of the real wheel
+#: speeds, or "replay" the real runs' motion (forward speed and yaw rate)
+DRIVES = ("lane", "replay")
 MOTION_SMOOTH_S = 0.5  # moving average of the real gyro's yaw rate: turning, not vibration
 PLOTTED = ("sim2real", "real2sim")  # the transfers: a confusion-matrix PNG each
 TRAIN_SEED0 = 0  # train block: the drives classifiers learn from
@@ -94,9 +97,9 @@ class Plan:
     #: the drives' ``material_variation`` (run-to-run variability; 0: none)
     variation: float = 1.0
     #: how the drives move (:data:`DRIVES`)
-    drives: str = "replay"
+    drives: str = "lane"
     #: drives per speed (lane) or per replayed piece of a real run
-    runs: int = 1
+    runs: int = 2
 
 
 def parse_methods(methods: str | Sequence[str] | Mapping[str, dict], channel_set: str
@@ -140,7 +143,7 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
                    materials: str | os.PathLike | None = None, channels: str = "imu",
                    seconds: float = 20.0, speeds: int = 4, runs: int | None = None,
                    workers: int = 1, seed: int = 0, variation: float | None = None,
-                   drives: str = "replay") -> Plan:
+                   drives: str = "lane") -> Plan:
     """Every input checked, each bad one a ValueError naming it (no data read, nothing run).
     ``variation``: the drives' ``material_variation`` (None: the env's default); ``drives``:
     one of :data:`DRIVES`; ``runs``: drives per speed or replayed piece (None: 2 lane, 1
@@ -430,7 +433,7 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
              materials: str | os.PathLike | None = None, channels: str = "imu",
              seconds: float = 20.0, speeds: int = 4, runs: int | None = None,
              workers: int = 1, seed: int = 0, variation: float | None = None,
-             drives: str = "replay",
+             drives: str = "lane",
              force: bool = False, log: Callable[[str], None] = print) -> dict:
     """Run both transfers; write ``out/sim2real.{md,csv,json}``, a confusion PNG per method and
     transfer and ``out/real_<method>.safetensors``. Returns the ``sim2real.json`` document.
