@@ -266,3 +266,24 @@ def test_the_motion_only_control_replays_every_class_on_one_ground(made_up_root,
     assert "| method | direction | balanced | ASPHALT | ICE |" in out
     assert "| rf-tdf | sim -> real |" in out and "| rf-tdf | real -> sim |" in out
     assert "chance: 50.0 %" in out
+
+
+@pytest.mark.skipif(not BOREALTC.is_dir(), reason="BorealTC is not at ../shared/data/borealtc")
+def test_the_standstill_table_reads_real_and_simulated_rest(capsys) -> None:
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "standstill_noise.py"
+    spec = importlib.util.spec_from_file_location("standstill_noise", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        mod.main([str(BOREALTC)])
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if line.startswith("| real") or
+            line.startswith("| sim")]
+    assert len(rows) == 3 and "real stretches standing still" in out
+    for r in rows:  # six axes, each "std / median step", both positive
+        cells = [c.strip() for c in r.strip("| ").split("|")][1:]
+        assert len(cells) == 6
+        assert all(float(v) > 0 for c in cells for v in c.split(" / "))
