@@ -227,3 +227,21 @@ def test_the_ece_interval_resamples_whole_runs() -> None:
     assert ece_interval(p, y, groups) == (lo, hi)  # seeded
     with pytest.raises(ValueError, match="groups has 5 entries for 2400 windows"):
         ece_interval(p, y, groups[:5])
+
+
+def test_the_calibration_ensemble_example_compares_three_ways(fake_borealtc, capsys) -> None:
+    import importlib.util
+    import warnings
+    from pathlib import Path
+
+    root = fake_borealtc({"ICE": 0.3, "ASPHALT": 2.0}, runs=5, seconds=6.0)
+    path = Path(__file__).resolve().parents[1] / "examples" / "calibration_ensemble.py"
+    spec = importlib.util.spec_from_file_location("calibration_ensemble", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        mod.main([str(root), "--method", "rf-tdf", "--folds", "1"])
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| 1 |")]
+    assert [r.split(" | ")[1] for r in rows] == list(mod.KINDS)
+    assert all(len(r.split(" | ")) == 5 for r in rows)
