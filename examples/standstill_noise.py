@@ -5,7 +5,8 @@ each end); per IMU axis at 100 Hz, the standard deviation after a 1 s moving ave
 median absolute sample-to-sample step (what the time-domain features' thresholds and counts
 read). Sim: the Husky standing on asphalt for 7 s (``--seed``), resampled to 100 Hz as
 ``sim2real`` does, with the sensor stream as the env gives it (noise, motor and chassis
-effects) and with ``sensor_noise=False`` (the rigid simulation's own jitter).
+effects), with the IMU's white noise off, and with ``sensor_noise=False`` (the rigid
+simulation's own jitter: the motor and chassis terms go with the noise).
 
     python examples/standstill_noise.py PATH/TO/borealtc [--seed 20000]
 """
@@ -13,6 +14,7 @@ effects) and with ``sensor_noise=False`` (the rigid simulation's own jitter).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 import numpy as np
 
@@ -36,6 +38,7 @@ def main(argv: list[str] | None = None) -> None:
     from terrain_env.envs.rover import RoverEnv
     from terrain_env.experiments import calibrate as cal
     from terrain_env.experiments.reproduce.common import single_material_layout
+    from terrain_env.sensors.noise import NOISE_PRESETS
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("root", help="BorealTC's folder (<root>/<CLASS>/imu_N.csv.gz, pro_N.csv.gz)")
@@ -59,9 +62,14 @@ def main(argv: list[str] | None = None) -> None:
     print("| --- |" + " --- |" * len(AXES))
     print(_row(f"real, median of {len(real)}", np.median([s for s, _ in real], axis=0),
                np.median([d for _, d in real], axis=0)))
-    for noise in (True, False):
+    quiet = {f"{k}_{a}": dataclasses.replace(NOISE_PRESETS[k], white_std=0.0)
+             for k in ("acc", "gyro") for a in "xyz"}
+    cases = {"sim, as the env streams it": {},
+             "sim, the IMU's white noise off": {"noise_overrides": quiet},
+             "sim, sensor_noise=False": {"sensor_noise": False}}
+    for label, kw in cases.items():
         env = RoverEnv(layout=single_material_layout("asphalt", 10.0), robot="husky",
-                       action_mode="velocity", lane_assist=False, sensor_noise=noise)
+                       action_mode="velocity", lane_assist=False, **kw)
         env.reset(seed=args.seed)
         blocks = [env.step(np.zeros(2, np.float32))[4]["sensors"]
                   for _ in range(int(round(7.5 / env.dt)))]
@@ -69,8 +77,7 @@ def main(argv: list[str] | None = None) -> None:
         x = np.concatenate(blocks)[:, [names.index(a) for a in AXES]]
         env.close()
         y = cal.resample(x, env.sensor_rate_hz, RATE)[int(RATE):]  # after the settle
-        print(_row("sim, as the env streams it" if noise else "sim, sensor_noise=False",
-                   *_stats(y)))
+        print(_row(label, *_stats(y)))
 
 
 if __name__ == "__main__":

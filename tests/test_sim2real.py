@@ -282,8 +282,24 @@ def test_the_standstill_table_reads_real_and_simulated_rest(capsys) -> None:
     out = capsys.readouterr().out
     rows = [line for line in out.splitlines() if line.startswith("| real") or
             line.startswith("| sim")]
-    assert len(rows) == 3 and "real stretches standing still" in out
+    assert len(rows) == 4 and "real stretches standing still" in out
     for r in rows:  # six axes, each "std / median step", both positive
         cells = [c.strip() for c in r.strip("| ").split("|")][1:]
         assert len(cells) == 6
         assert all(float(v) > 0 for c in cells for v in c.split(" / "))
+
+
+def test_the_feature_table_of_a_real_trained_forest(made_up_root, capsys) -> None:
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "real_model_features.py"
+    spec = importlib.util.spec_from_file_location("real_model_features", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        mod.main([str(made_up_root), "--top", "3"])
+    out = capsys.readouterr().out
+    rows = [r for r in out.splitlines() if r.startswith("| ") and ":" in r.split(" | ")[0]]
+    assert len(rows) == 3 and all(len(r.split(" | ")) == 4 for r in rows)
+    assert "The model's calls on the simulated drives: ASPHALT:" in out
