@@ -67,3 +67,25 @@ def fake_borealtc(tmp_path):
         return root
 
     return build
+
+
+@pytest.fixture
+def run_example(capsys):
+    """``run_example("motion_only", [args]) -> stdout``: ``examples/<name>.py``'s ``main``
+    run in-process with warnings silenced (real-data loaders warn about skipped runs)."""
+    import importlib.util
+    import warnings
+    from pathlib import Path
+
+    def run(name: str, argv: list[str]) -> str:
+        path = Path(__file__).resolve().parents[1] / "examples" / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        capsys.readouterr()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            mod.main(argv)
+        return capsys.readouterr().out
+
+    return run

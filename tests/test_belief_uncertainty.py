@@ -229,19 +229,11 @@ def test_the_ece_interval_resamples_whole_runs() -> None:
         ece_interval(p, y, groups[:5])
 
 
-def test_the_calibration_ensemble_example_compares_three_ways(fake_borealtc, capsys) -> None:
-    import importlib.util
-    import warnings
-    from pathlib import Path
-
+def test_the_calibration_ensemble_example_compares_three_ways(fake_borealtc,
+                                                             run_example) -> None:
     root = fake_borealtc({"ICE": 0.3, "ASPHALT": 2.0}, runs=5, seconds=6.0)
-    path = Path(__file__).resolve().parents[1] / "examples" / "calibration_ensemble.py"
-    spec = importlib.util.spec_from_file_location("calibration_ensemble", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        mod.main([str(root), "--method", "rf-tdf", "--folds", "1"])
-    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| 1 |")]
-    assert [r.split(" | ")[1] for r in rows] == list(mod.KINDS)
+    out = run_example("calibration_ensemble", [str(root), "--method", "rf-tdf", "--folds", "1"])
+    rows = [r for r in out.splitlines() if r.startswith("| 1 |")]
+    assert [r.split(" | ")[1] for r in rows] == ["none", "temperature", "temperature-floor",
+                                                 "isotonic", "auto"]
     assert all(len(r.split(" | ")) == 5 for r in rows)

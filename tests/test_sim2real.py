@@ -250,17 +250,10 @@ def test_on_borealtc_the_split_is_calibrate_sims_and_the_speeds_are_real() -> No
         assert all(cal.MIN_SPEED <= v < 1.0 for v in speeds[c])
 
 
-def test_the_motion_only_control_replays_every_class_on_one_ground(made_up_root, capsys) -> None:
-    import importlib.util
-
-    path = Path(__file__).resolve().parents[1] / "examples" / "motion_only.py"
-    spec = importlib.util.spec_from_file_location("motion_only", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        mod.main([str(made_up_root), "--methods", "rf-tdf", "--seconds", "2.5"])
-    out = capsys.readouterr().out
+def test_the_motion_only_control_replays_every_class_on_one_ground(made_up_root,
+                                                                  run_example) -> None:
+    out = run_example("motion_only", [str(made_up_root), "--methods", "rf-tdf", "--seconds",
+                                      "2.5"])
     assert "4 replays of the calibration half on asphalt" in out
     assert "4 replays of the evaluation half on asphalt" in out
     assert "| method | direction | balanced | ASPHALT | ICE |" in out
@@ -269,17 +262,8 @@ def test_the_motion_only_control_replays_every_class_on_one_ground(made_up_root,
 
 
 @pytest.mark.skipif(not BOREALTC.is_dir(), reason="BorealTC is not at ../shared/data/borealtc")
-def test_the_standstill_table_reads_real_and_simulated_rest(capsys) -> None:
-    import importlib.util
-
-    path = Path(__file__).resolve().parents[1] / "examples" / "standstill_noise.py"
-    spec = importlib.util.spec_from_file_location("standstill_noise", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        mod.main([str(BOREALTC)])
-    out = capsys.readouterr().out
+def test_the_standstill_table_reads_real_and_simulated_rest(run_example) -> None:
+    out = run_example("standstill_noise", [str(BOREALTC)])
     rows = [line for line in out.splitlines() if line.startswith("| real") or
             line.startswith("| sim")]
     assert len(rows) == 4 and "real stretches standing still" in out
@@ -289,17 +273,8 @@ def test_the_standstill_table_reads_real_and_simulated_rest(capsys) -> None:
         assert all(float(v) > 0 for c in cells for v in c.split(" / "))
 
 
-def test_the_feature_table_of_a_real_trained_forest(made_up_root, capsys) -> None:
-    import importlib.util
-
-    path = Path(__file__).resolve().parents[1] / "examples" / "real_model_features.py"
-    spec = importlib.util.spec_from_file_location("real_model_features", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        mod.main([str(made_up_root), "--top", "3"])
-    out = capsys.readouterr().out
+def test_the_feature_table_of_a_real_trained_forest(made_up_root, run_example) -> None:
+    out = run_example("real_model_features", [str(made_up_root), "--top", "3"])
     rows = [r for r in out.splitlines() if r.startswith("| ") and ":" in r.split(" | ")[0]]
     assert len(rows) == 3 and all(len(r.split(" | ")) == 4 for r in rows)
     assert "The model's calls on the simulated drives: ASPHALT:" in out
