@@ -42,8 +42,8 @@ known classes' (AUROC, FPR at 95 % TPR; one row per method, novelty score and he
 then their mean; --novelty picks the scores, --novelty-horizon S adds the score averaged over
 the last S seconds of each run); --calibration KIND [KIND ...] prints ECE (15 bins), Brier and
 NLL before and after calibrating with each KIND on held-out training runs (--cv K: cross-fitted
-on K folds of them), per fold and over the pooled test windows of every fold.
-Both options together print both tables."""
+on K folds of them), per fold and over the pooled test windows of every fold (with a 95 %
+interval over the test runs). Both options together print both tables."""
 
 DATASET_PROTOCOLS = ("run", "block")  # classifiers.borealtc.PROTOCOLS (no heavy import here)
 CHANNEL_SETS = ("imu", "imu+motor")  # classifiers.evaluate.CHANNEL_SETS
