@@ -293,7 +293,8 @@ def _drive(job: tuple) -> dict:
     """One simulated drive as the real logs would hold it: ``{"x": [n, C] at RATE_HZ or None,
     "termination": ...}``. Module-level for the executors; the material travels with the job
     and is put in place here (so fitted materials reach worker processes)."""
-    robot, material, speed, seconds, seed, channels, motor_rate, vibration, variation = job
+    # how: a speed (m/s, a lane drive) or a real run's motion [n, 2] at cal.RATE_HZ (a replay)
+    robot, material, how, seconds, seed, channels, motor_rate, vibration, variation = job
     from terrain_env.experiments.collect import record_replay
     from terrain_env.experiments.reproduce.common import record_session
     from terrain_env.robots.rover.model import get_rover, robot_vibration
@@ -302,11 +303,11 @@ def _drive(job: tuple) -> dict:
         vibration = get_rover(robot).vibration
     with cal.calibrated({material.name: material}), robot_vibration(robot, vibration):
         try:
-            if isinstance(speed, np.ndarray):  # a real run's motion at cal.RATE_HZ
-                rec = record_replay(material.name, speed, cal.RATE_HZ, seed, variant=robot,
+            if isinstance(how, np.ndarray):
+                rec = record_replay(material.name, how, cal.RATE_HZ, seed, variant=robot,
                                     material_variation=variation)
             else:
-                rec = record_session("rover", material.name, speed, seconds, seed,
+                rec = record_session("rover", material.name, how, seconds, seed,
                                      variant=robot, material_variation=variation)
         except ValueError as e:
             return {"x": None, "termination": f"failed: {e}"}
