@@ -182,24 +182,18 @@ def record_run(robot: str, layout: TerrainLayout, speed: float, seconds: float, 
                          f"speed")
     env = _make_env(robot, layout, variant, material_variation)
     env.reset(seed=seed)
-    channels, rate = env.sensor_channels, env.sensor_rate_hz
 
     def action_of(i: int) -> tuple[np.ndarray, np.ndarray | None]:
         if robot == "rover":
             return np.array([speed / env.robot.max_speed, 0.0], np.float32), None
         return _quadruped_action(motion, speed, i * env.dt, setting)
 
-    streams, info = _record(env, layout, seconds, action_of)
-    if not streams["sensors"]:
-        raise ValueError(f"{robot} run with seed {seed} at {speed} m/s recorded nothing: it "
-                         f"ended ({info['termination']}) within the {SETTLE_S:g} s settle")
     attrs = {"speed": speed, "seed": seed, "motion": motion, "robot": robot,
-             "variant": variant or ("jackal" if robot == "rover" else "default"),
-             "termination": info["termination"]}
+             "variant": variant or ("jackal" if robot == "rover" else "default")}
     if setting is not None:
         attrs.update(speed=setting["speed_factor"] * speed, commanded_speed=speed, gait=setting)
-    return {**{k: np.concatenate(v) for k, v in streams.items()}, "attrs": attrs,
-            "_channels": channels, "_rate": rate}
+    return _record(env, layout, seconds, action_of, attrs,
+                   f"{robot} run with seed {seed} at {speed} m/s")
 
 
 def record_replay(material: str, motion: np.ndarray, rate_hz: float, seed: int,
@@ -240,7 +234,6 @@ def record_replay(material: str, motion: np.ndarray, rate_hz: float, seed: int,
                    lane_assist=False,
                    task_config={"max_lane_offset_m": 1e6, "time_limit_s": seconds + 1.0}, **kw)
     env.reset(seed=seed)
-    channels, rate = env.sensor_channels, env.sensor_rate_hz
     n_settle, still = int(round(SETTLE_S / env.dt)), np.zeros(2, np.float32)
     a = np.stack([v / rob.max_speed, om / rob.max_yaw_rate], axis=1).astype(np.float32)
 
@@ -248,22 +241,20 @@ def record_replay(material: str, motion: np.ndarray, rate_hz: float, seed: int,
         k = int((i - n_settle) * env.dt * rate_hz)
         return (still if k < 0 else a[min(k, len(a) - 1)]), None
 
-    streams, info = _record(env, layout, seconds, action_of)
-    if not streams["sensors"]:
-        raise ValueError(f"replay with seed {seed} on {material!r} recorded nothing: it ended "
-                         f"({info['termination']}) within the {SETTLE_S:g} s settle")
     attrs = {"speed": float(np.abs(v).mean()), "seed": seed, "motion": "replay",
-             "robot": "rover", "variant": variant or "jackal",
-             "termination": info["termination"]}
-    return {**{k: np.concatenate(v) for k, v in streams.items()}, "attrs": attrs,
-            "_channels": channels, "_rate": rate}
+             "robot": "rover", "variant": variant or "jackal"}
+    return _record(env, layout, seconds, action_of, attrs,
+                   f"replay with seed {seed} on {material!r}")
 
 
-def _record(env, layout: TerrainLayout, seconds: float, action_of) -> tuple[dict, dict]:
+def _record(env, layout: TerrainLayout, seconds: float, action_of, attrs: dict,
+            what: str) -> dict:
     """Step ``env`` (reset) for ``seconds`` with ``action_of(step) -> (action, 6-D command or
-    None: the rover's own commanded vx and wz)``; the streams after the settle and the last
-    ``info``. The env is closed."""
+    None: the rover's own commanded vx and wz)`` and close it: the dataset run dict of the
+    streams after the settle, ``attrs`` with the episode's termination; a ValueError naming
+    ``what`` when nothing was recorded."""
     classes = layout.classes
+    channels, rate = env.sensor_channels, env.sensor_rate_hz
     streams: dict[str, list] = {"sensors": [], "terrain": [], "labels": [], "command": []}
     n_settle = int(round(SETTLE_S / env.dt))
     info: dict = {"termination": None}
@@ -290,7 +281,12 @@ def _record(env, layout: TerrainLayout, seconds: float, action_of) -> tuple[dict
         if term or trunc:
             break
     env.close()
-    return streams, info
+    if not streams["sensors"]:
+        raise ValueError(f"{what} recorded nothing: it ended ({info['termination']}) within "
+                         f"the {SETTLE_S:g} s settle")
+    return {**{k: np.concatenate(v) for k, v in streams.items()},
+            "attrs": {**attrs, "termination": info["termination"]}, "_channels": channels,
+            "_rate": rate}
 
 
 def collect(robot: str, layout: str | dict, speeds: Sequence[float], runs: int, seconds: float,
