@@ -270,6 +270,8 @@ def main() -> None:
                     "loop, IMU only and IMU + motor (needs MuJoCo; about a minute)")
     names = ("sarcevic", "filters", "bai", "fusion", "tcn")
     ap.add_argument("--only", nargs="+", choices=names, default=names)
+    ap.add_argument("--repeats", type=int, default=3, help="--loop: runs per case, the fastest "
+                    "kept for env.step and for bare physics (more: steadier on a shared machine)")
     args = ap.parse_args()
     benches = {"sarcevic": bench_sarcevic, "filters": bench_filters, "bai": bench_bai,
                "fusion": bench_fusion, "tcn": bench_tcn}
@@ -277,7 +279,7 @@ def main() -> None:
     for name in args.only:
         results.update(benches[name]())
     if args.loop:
-        results.update(bench_motor_loop())
+        results.update(bench_motor_loop(repeats=args.repeats))
     print(json.dumps(results, indent=1))
 
 
