@@ -1,6 +1,7 @@
 """The Bayes-filtered terrain belief in the loop against the same classifier offline.
 
     python examples/bayes_in_loop.py [--out runs/bayes_in_loop] [--seeds 10] [--no-variants]
+        [--window-s S] [--design]
 
 Three cases: the rover with ``sarcevic2023`` (0.5 s windows, layout ``sarcevic2023``), the
 rover with ``bai2019`` (1 s windows at 100 Hz, layout ``bai2019``) and the quadruped with
@@ -45,6 +46,11 @@ rover with ``bai2019`` (1 s windows at 100 Hz, layout ``bai2019``) and the quadr
    scores both models' belief-driven scheduler rows against their offline accuracy on that
    recording.
 
+``--window-s`` replaces the cases' window length (give it its own ``--out``). ``--design``
+moves every held-out recording and episode from the report block to the design block (seeds
+20000+ -> 10000+, 21000 -> 11000, 22000 -> 12000), for choosing a setting such as the window
+before a report run measures it.
+
 Data, models and episode rows are cached in ``--out``, so a rerun resumes; ``results.json``
 holds every number and ``tables.md`` the printed tables. Nothing is written elsewhere.
 """
@@ -84,6 +90,14 @@ LOOP_SPEEDS_SEED = 21_000  # the held-out recording at the scheduler's speeds
 VARIANT_TRAIN_SEED = 1_000  # the training recording at the scheduler's speeds (runs 1000+)
 GAIT_TRAIN_SEED = 2_000  # the quadruped's training recording at the scheduler's gaits (2000+)
 GAIT_TEST_SEED = 22_000  # the quadruped's held-out recording at the scheduler's gaits (22000+)
+DESIGN_OFFSET = -10_000  # --design: held-out recordings and episodes in the design block
+
+
+def use_design_seeds() -> None:
+    """Move the held-out recordings and the episodes to the design block (``--design``)."""
+    global REPORT_SEED, LOOP_SPEEDS_SEED, GAIT_TEST_SEED
+    REPORT_SEED, LOOP_SPEEDS_SEED, GAIT_TEST_SEED = (
+        s + DESIGN_OFFSET for s in (20_000, 21_000, 22_000))
 PATCHES_M = (1.5, 3.0, 6.0, 12.0, 24.0, 48.0)  # Bayes persistences replayed
 EMA = 0.7  # weight of the previous belief in the EMA row
 TARGET_POINTS = 5.0  # in-loop accuracy within this many points of the offline window accuracy
@@ -502,9 +516,10 @@ def tables(results: dict) -> str:
              "| case | calibration | recording | one-terrain windows % | every window % "
              "(centre label) | per commanded speed % |", "| --- | --- | --- | --- | --- | --- |"]
     for name, r in results["cases"].items():
-        recs = [("recorded speeds, seed 20000", r["offline"])]
+        recs = [(f"recorded speeds, seed {REPORT_SEED}", r["offline"])]
         if "loop_speeds" in r["offline"]:
-            recs.append(("scheduler's speeds, seed 21000", r["offline"]["loop_speeds"]))
+            recs.append((f"scheduler's speeds, seed {LOOP_SPEEDS_SEED}",
+                         r["offline"]["loop_speeds"]))
         for what, o in recs:
             speeds = ", ".join(f"{s}: {pct(a)}" for s, a in o["per_speed"].items())
             lines.append(f"| {name} | {r['model']['calibration']} | {what} | {pct(o['pure'])} "
@@ -530,7 +545,8 @@ def tables(results: dict) -> str:
                         if k.startswith("bayes"))
         lines.append(f"| {name} | {r['patch_m']:g} | none: "
                      f"{pct(r['selection']['none']['acc'])}; {sel} |")
-    lines += ["", "## In the loop (seeds 20000+, mean over episodes with 95 % t interval)", "",
+    lines += ["", f"## In the loop (seeds {REPORT_SEED}+, mean over episodes with 95 % t "
+              "interval)", "",
               "| case | controller, filter | episodes | step acc % | offline % | gap points | "
               "within 5 | acc % settled | delay median s | not followed / borders | return |",
               "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
@@ -573,8 +589,8 @@ def variant_tables(results: dict) -> list[str]:
     """The tables of the cases trained at the scheduler's speeds, next to the same case
     trained at its recorded speeds (both scored on the seed-21000 recording)."""
     lines = ["## Trained at the scheduler's speeds (held-out recording at those speeds, "
-             "seed 21000; belief-driven scheduler with the Bayes filter in the loop, seeds "
-             "20000+)", "",
+             f"seed {LOOP_SPEEDS_SEED}; belief-driven scheduler with the Bayes filter in the "
+             f"loop, seeds {REPORT_SEED}+)", "",
              "| case | training speeds | calibration (T, floor) | patch_m | offline % "
              "(one-terrain windows) | every window % | per speed % | episodes | step acc % | "
              "gap points | within 5 | delay median s | not followed / borders | return |",
@@ -591,7 +607,8 @@ def variant_tables(results: dict) -> list[str]:
                          f"{r['patch_m']:g} | {pct(o['pure'])} | {pct(o['all'])} | {per} | "
                          f"{loop_cells(r, o)} |")
     lines += ["", "## Trained at the scheduler's speeds per terrain (scheduler with the Bayes "
-              "filter: step acc % / mean speed m/s; offline: one-terrain windows %, seed 21000, at "
+              "filter: step acc % / mean speed m/s; offline: one-terrain windows %, seed "
+              f"{LOOP_SPEEDS_SEED}, at "
               "every speed and at the speed the table commands on that terrain)", ""]
     from policies.scripted.rover import load_speed_table
 
@@ -662,8 +679,9 @@ def gait_variant_tables(results: dict) -> list[str]:
     """The tables of the quadruped trained at the scheduler's gaits, next to the same case
     trained in the recordings' trot (both scored on the seed-22000 recording)."""
     lines = ["", "## Trained at the scheduler's gaits (quadruped; held-out recording at those "
-             "settings, seed 22000; belief-driven scheduler with the Bayes filter in the loop, "
-             "seeds 20000+)", "",
+             f"settings, seed {GAIT_TEST_SEED}; belief-driven scheduler with the Bayes filter in "
+             "the loop, "
+             f"seeds {REPORT_SEED}+)", "",
              "| case | training gaits (speed factor, step height, step freq) | calibration "
              "(T, floor) | patch_m | offline % (one-terrain windows) | every window % | "
              "per gait % | episodes | step acc % | gap points | within 5 | delay median s | "
@@ -684,7 +702,8 @@ def gait_variant_tables(results: dict) -> list[str]:
                          f"{per} | {loop_cells(r, o)} |")
         terr = sorted(v["offline"]["per_terrain"])
         lines += ["", f"**{name} per terrain** (scheduler with the Bayes filter: step acc % / "
-                  "mean speed m/s; offline: one-terrain windows %, seed 22000, at every setting "
+                  "mean speed m/s; offline: one-terrain windows %, seed "
+                  f"{GAIT_TEST_SEED}, at every setting "
                   "and at the setting the table gives that terrain)", "",
                   "| trained at, row | " + " | ".join(terr) + " |",
                   "| --- |" + " --- |" * len(terr)]
@@ -837,7 +856,15 @@ def main() -> None:
     ap.add_argument("--variants", action=argparse.BooleanOptionalAction, default=True,
                     help="also train at the scheduler's speeds (rover cases) and gaits "
                     "(quadruped)")
+    ap.add_argument("--window-s", type=float, default=None,
+                    help="window length (s) for every chosen case in place of its own")
+    ap.add_argument("--design", action="store_true",
+                    help="held-out recordings and episodes on design seeds (10000+)")
     args = ap.parse_args()
+    if args.window_s is not None and not 0 < args.window_s <= 10:
+        raise SystemExit(f"--window-s must be in (0, 10] s, got {args.window_s!r}")
+    if args.design:
+        use_design_seeds()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     wanted = [c for c in args.cases.split(",") if c]
@@ -845,9 +872,11 @@ def main() -> None:
     if unknown:
         raise SystemExit(f"unknown cases {unknown}; allowed: {[c.name for c in CASES]}")
     t0 = time.perf_counter()
-    results: dict[str, Any] = {"seeds": args.seeds, "cases": {}}
+    results: dict[str, Any] = {"seeds": args.seeds, "first_seed": REPORT_SEED, "cases": {}}
     for case in CASES:
         if case.name in wanted:
+            if args.window_s is not None:
+                case = replace(case, window_s=args.window_s)
             results["cases"][case.name] = run_case(case, out, args.seeds)
             print(f"{case.name}: {results['cases'][case.name]['wall_s']:.0f} s", flush=True)
             var = run_variant(case, out, args.seeds) if args.variants else None

@@ -92,3 +92,13 @@ def test_quadruped_variant_walks_the_schedulers_gaits(bil: ModuleType) -> None:
     assert bil.GAIT_TRAIN_SEED not in seeds and bil.GAIT_TRAIN_SEED + len(jobs) <= 10_000
     assert bil.GAIT_TRAIN_SEED >= bil.VARIANT_TRAIN_SEED + 15  # past the rover variants' runs
     assert bil.GAIT_TEST_SEED >= bil.LOOP_SPEEDS_SEED + 15 and bil.GAIT_TEST_SEED not in seeds
+
+
+def test_design_seeds_leave_the_report_block(bil: ModuleType,
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    for name in ("REPORT_SEED", "LOOP_SPEEDS_SEED", "GAIT_TEST_SEED"):
+        monkeypatch.setattr(bil, name, getattr(bil, name))  # restored after the test
+    bil.use_design_seeds()
+    held_out = (bil.REPORT_SEED, bil.LOOP_SPEEDS_SEED, bil.GAIT_TEST_SEED)
+    assert held_out == (10_000, 11_000, 12_000)
+    assert all(10_000 <= s + 9 < 20_000 for s in held_out)  # the episodes stay in the block
