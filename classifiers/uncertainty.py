@@ -196,10 +196,7 @@ def open_set(data: Dataset | str | os.PathLike, methods: Sequence[str] = FAST_ME
         raise ValueError("novelty must be None, a name or a non-empty list of names")
     n_avg = 1
     if horizon_s is not None:
-        if isinstance(horizon_s, bool) or not (isinstance(horizon_s, numbers.Real) and
-                                               math.isfinite(horizon_s) and horizon_s >= hop_s):
-            raise ValueError(f"horizon_s must be None or at least one hop ({hop_s:g} s), got "
-                             f"{horizon_s!r}")
+        _check_horizon(horizon_s, hop_s)
         n_avg = int(round(horizon_s / hop_s))
     data = _data(data)
     splits = _splits(data, n_splits, fold_seed, max_folds, window_s, hop_s)
@@ -254,23 +251,29 @@ def open_set_inputs(data: Dataset | str | os.PathLike,
                     max_folds: int | None = None, fold_seed: int = 21,
                     window_s: float = borealtc.PAPER_WINDOW_S,
                     hop_s: float = borealtc.PAPER_HOP_S,
-                    horizon_s: float | None = None) -> list[dict]:
+                    horizon_s: float | Sequence[float] | None = None) -> list[dict]:
     """:func:`open_set` for the feature-space scores alone, without fitting a classifier: they
     read the windows of the method's input channels, never its weights, so one feature pass
     per channel set serves every fold and held-out class. One row per (``inputs`` name,
-    novelty, held-out class); the novelty model is fitted on every training window of the
-    known classes (``open_set`` holds a quarter of the runs out for the threshold, so its
-    AUROC can differ a little). ``mahalanobis`` scores the generic ``window_features`` (what
-    every method but ``sarcevic2023`` feeds it)."""
+    novelty, held-out class, horizon); the novelty model is fitted on every training window
+    of the known classes (``open_set`` holds a quarter of the runs out for the threshold, so
+    its AUROC can differ a little). ``mahalanobis`` scores the generic ``window_features``
+    (what every method but ``sarcevic2023`` feeds it). ``horizon_s``: one horizon or several
+    (the windows scored once, a row per horizon)."""
     from classifiers.novelty import NOVELTY_MODELS, spectral_features, window_features
 
     scores = [check_novelty_method(n) for n in novelty]
     if not scores or "max_softmax" in scores:
         raise ValueError(f"novelty must name feature-space scores {sorted(NOVELTY_MODELS)}; "
                          f"max_softmax needs a fitted classifier (open_set), got {novelty!r}")
+    horizons = [None] if horizon_s is None else \
+        [horizon_s] if isinstance(horizon_s, numbers.Real) else list(horizon_s)
+    for h in horizons:
+        _check_horizon(h, hop_s)
+    if not horizons:
+        raise ValueError("horizon_s must be None, a number of seconds or a non-empty list of them")
     data = _data(data)
     splits = _splits(data, n_splits, fold_seed, max_folds, window_s, hop_s)
-    n_avg = 1 if horizon_s is None else max(1, int(round(horizon_s / hop_s)))
     rows = []
     for where, channels in (NOVELTY_INPUTS if inputs is None else inputs).items():
         cols = list(range(len(data.channels))) if channels is None else \
@@ -281,7 +284,7 @@ def open_set_inputs(data: Dataset | str | os.PathLike,
                     for Xtr, ytr, Xte, yte, _, gte in splits]
         for novel in _window_classes(data, splits):
             for method in scores:
-                got = []
+                got: list[list[list[float]]] = [[] for _ in horizons]
                 for Ftr, ytr, Fte, yte, gte in per_fold:
                     if not np.any(yte == novel) or np.all(yte == novel):
                         continue
@@ -289,11 +292,23 @@ def open_set_inputs(data: Dataset | str | os.PathLike,
                     s = NOVELTY_MODELS[method]().fit(Ftr[method][keep], ytr[keep]) \
                         .score(Fte[method])
                     new = yte == novel
-                    sh = running_mean(s, gte, n_avg)
-                    got.append([auroc(s[~new], s[new]), fpr_at_tpr(s[~new], s[new], 0.95),
-                                auroc(sh[~new], sh[new]), fpr_at_tpr(sh[~new], sh[new], 0.95)])
-                rows.append(_open_set_row(where, novel, method, got, horizon_s))
+                    one = [auroc(s[~new], s[new]), fpr_at_tpr(s[~new], s[new], 0.95)]
+                    for k, h in enumerate(horizons):
+                        sh = running_mean(s, gte, 1 if h is None else
+                                          max(1, int(round(h / hop_s))))
+                        got[k].append(one + [auroc(sh[~new], sh[new]),
+                                             fpr_at_tpr(sh[~new], sh[new], 0.95)])
+                rows += [_open_set_row(where, novel, method, g, h)
+                         for g, h in zip(got, horizons, strict=True)]
     return rows
+
+
+def _check_horizon(horizon_s, hop_s: float) -> None:
+    if horizon_s is not None and (isinstance(horizon_s, bool) or not (
+            isinstance(horizon_s, numbers.Real) and math.isfinite(horizon_s) and
+            horizon_s >= hop_s)):
+        raise ValueError(f"horizon_s must be None or at least one hop ({hop_s:g} s), got "
+                         f"{horizon_s!r}")
 
 
 def _open_set_row(method: str, novel, novelty_method: str, per_fold: list,
@@ -370,6 +385,37 @@ def format_calibration(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def format_horizons(rows: list[dict]) -> str:
+    """Markdown table of :func:`open_set_inputs` rows over several horizons: per inputs and
+    novelty score, the mean over held-out classes of AUROC / FPR at 95 % TPR, per window and
+    per horizon."""
+    hs = sorted({r["horizon_s"] for r in rows})
+    lines = ["| inputs | novelty score | per window | " +
+             " | ".join(f"{h:g} s mean" for h in hs) + " |", "| --- " * (3 + len(hs)) + "|"]
+    for where, score in dict.fromkeys((r["method"], r["novelty_method"]) for r in rows):
+        mine = [r for r in rows if r["method"] == where and r["novelty_method"] == score]
+        first = [r for r in mine if r["horizon_s"] == hs[0]]
+        cells = [f"{np.mean([r['auroc'] for r in first]):.3f} / "
+                 f"{np.mean([r['fpr_at_95tpr'] for r in first]):.3f}"]
+        for h in hs:
+            at = [r for r in mine if r["horizon_s"] == h]
+            cells.append(f"{np.mean([r['auroc_horizon'] for r in at]):.3f} / "
+                         f"{np.mean([r['fpr_at_95tpr_horizon'] for r in at]):.3f}")
+        lines.append(f"| {where} | {score} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _horizons(text: str) -> tuple[float, ...]:
+    try:
+        out = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        out = ()
+    if not out or not all(math.isfinite(h) and 0 < h <= 600 for h in out):
+        raise argparse.ArgumentTypeError(f"expected comma-separated seconds in (0, 600], got "
+                                         f"{text!r}")
+    return out
+
+
 def _table(rows: list[dict], keys: Sequence[str]) -> str:
     lines = ["| " + " | ".join(keys) + " |", "| " + " | ".join("---" for _ in keys) + " |"]
     for r in rows:
@@ -386,17 +432,23 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap.add_argument("--out", default=None, help="folder for calibration.json, open_set.json")
     ap.add_argument("--novelty-only", action="store_true",
                     help="only the feature-space open-set table (open_set_inputs, no "
-                         "classifier fitted), with the score averaged over 5 s")
+                         "classifier fitted), with the score averaged over each --horizons")
+    ap.add_argument("--horizons", type=_horizons, default=(5.0,), metavar="S,S,...",
+                    help="--novelty-only: seconds of evidence averaged (default 5); several "
+                         "print one table each and a table of the means by horizon")
     args = ap.parse_args(argv)
     methods = [m for m in args.methods.split(",") if m]
     data = _data(args.root)
     if args.novelty_only:
-        rows = open_set_inputs(data, max_folds=args.max_folds, horizon_s=5.0)
-        print(format_open_set(rows))
+        rows = open_set_inputs(data, max_folds=args.max_folds, horizon_s=args.horizons)
+        for h in args.horizons:
+            print(format_open_set([r for r in rows if r["horizon_s"] == h]) + "\n")
+        if len(args.horizons) > 1:
+            print(format_horizons(rows))
         if args.out:
-            os.makedirs(args.out, exist_ok=True)
-            with open(os.path.join(args.out, "open_set_inputs.json"), "w") as f:
-                json.dump(rows, f, indent=1)
+            from terrain_env.utils.files import write_json
+
+            write_json(os.path.join(args.out, "open_set_inputs.json"), rows)
         return
     cal = calibration_eval(data, methods, max_folds=args.max_folds)
     print(_table(cal, ["method", "folds", "accuracy_raw", "ece_raw", "ece_calibrated",

@@ -215,3 +215,23 @@ def test_open_set_inputs_scores_without_a_classifier_and_rejects_max_softmax() -
     assert all(0 <= r["auroc_horizon"] <= 1 for r in rows)
     with pytest.raises(ValueError, match="max_softmax needs a fitted classifier"):
         open_set_inputs(data, novelty=["max_softmax"], n_splits=3, window_s=1.0, hop_s=0.5)
+    # several horizons: the windows scored once, a row per horizon, the 2 s rows as above
+    many = open_set_inputs(data, n_splits=3, window_s=1.0, hop_s=0.5, horizon_s=[2.0, 4.0])
+    assert len(many) == 2 * len(rows)
+    assert [r for r in many if r["horizon_s"] == 2.0] == rows
+    from classifiers.uncertainty import format_horizons
+
+    table = format_horizons(many)
+    assert "| imu | class-gaussian |" in table and "4 s mean" in table
+    with pytest.raises(ValueError, match="horizon_s must be None or at least one hop"):
+        open_set_inputs(data, n_splits=3, window_s=1.0, hop_s=0.5, horizon_s=[2.0, 0.1])
+
+
+def test_uncertainty_cli_rejects_bad_horizons(capsys: pytest.CaptureFixture) -> None:
+    from classifiers.uncertainty import main
+
+    for bad in ("5,x", "0", "-2,5", ""):
+        with pytest.raises(SystemExit):
+            main(["--root", "unused", "--novelty-only", f"--horizons={bad}"])
+        assert f"expected comma-separated seconds in (0, 600], got {bad!r}" in \
+            capsys.readouterr().err
