@@ -158,7 +158,7 @@ class WindowClassifier(ClassifierMixin, BaseEstimator):
         from classifiers import calibration as cal
         from classifiers.novelty import threshold_at_fpr
 
-        folds = _cv_folds(y, groups, cv, self.multilabel, getattr(self, "random_state", None))
+        folds = cv_folds(y, groups, cv, self.multilabel, getattr(self, "random_state", None))
         proba: np.ndarray | None = None
         nov = np.full(len(y), np.nan)
         for held in folds:
@@ -535,7 +535,7 @@ def _holdout_split(y: np.ndarray, groups: np.ndarray | None, share: float, multi
     return np.flatnonzero(~held), np.flatnonzero(held)
 
 
-def _cv_folds(y: np.ndarray, groups: np.ndarray | None, k: int, multilabel: bool,
+def cv_folds(y: np.ndarray, groups: np.ndarray | None, k: int, multilabel: bool,
               seed) -> list[np.ndarray]:
     """``k`` held-out index sets covering every window once: each class's groups shuffled and
     dealt round the folds (so no fold holds all of a class with 2+ groups), or, for a class

@@ -35,7 +35,7 @@ from classifiers.novelty import auroc, check_novelty_method, fpr_at_tpr, running
 FAST_METHODS = ("svm-fft", "rf-tdf", "sarcevic2023", "bai2019")
 
 
-def _data(data: Dataset | str | os.PathLike) -> Dataset:
+def open_data(data: Dataset | str | os.PathLike) -> Dataset:
     """A Dataset as it is; a file: ``load_dataset`` (HDF5); a folder: BorealTC's layout."""
     if isinstance(data, Dataset):
         return data
@@ -44,7 +44,8 @@ def _data(data: Dataset | str | os.PathLike) -> Dataset:
     return borealtc.load_borealtc(data, missing="skip")
 
 
-def _params(name: str) -> dict:
+def method_params(name: str) -> dict:
+    """The parameters the BorealTC protocols give method ``name`` (``BOREALTC_METHODS``)."""
     from classifiers.evaluate import BOREALTC_METHODS
 
     return dict(BOREALTC_METHODS.get(name, {}))
@@ -57,9 +58,9 @@ def present_classes(data: Dataset) -> tuple[str, ...]:
     return tuple(c for k, c in enumerate(data.classes) if k in seen)
 
 
-def _splits(data: Dataset, n_splits: int, fold_seed: int, max_folds: int | None,
-            window_s: float = borealtc.PAPER_WINDOW_S,
-            hop_s: float = borealtc.PAPER_HOP_S) -> list[tuple]:
+def run_folds(data: Dataset, n_splits: int = 5, fold_seed: int = 21,
+              max_folds: int | None = None, window_s: float = borealtc.PAPER_WINDOW_S,
+              hop_s: float = borealtc.PAPER_HOP_S) -> list[tuple]:
     """Run-held-out folds ``(X_train, y_train, X_test, y_test, g_train, g_test)``.
 
     Runs on one terrain each (BorealTC's layout): ``borealtc.folds`` (each class's runs dealt
@@ -119,8 +120,8 @@ def calibration_eval(data: Dataset | str | os.PathLike, methods: Sequence[str] =
     if bad or not kinds:
         raise ValueError(f"calibration must be one or more of {list(CALIBRATIONS)}, got "
                          f"{calibration!r}")
-    data = _data(data)
-    splits = _splits(data, n_splits, fold_seed, max_folds, window_s, hop_s)
+    data = open_data(data)
+    splits = run_folds(data, n_splits, fold_seed, max_folds, window_s, hop_s)
     for f, (_, ytr, _, yte, _, _) in enumerate(splits):
         unseen = sorted(set(np.unique(yte).tolist()) - set(np.unique(ytr).tolist()))
         if unseen or len(np.unique(ytr)) < 2:
@@ -129,7 +130,7 @@ def calibration_eval(data: Dataset | str | os.PathLike, methods: Sequence[str] =
                              f"windows: {unseen}); use fewer folds or more runs")
     rows = []
     for name in methods:
-        kw = {**_params(name), **(params or {}).get(name, {})}
+        kw = {**method_params(name), **(params or {}).get(name, {})}
         per_fold: dict = {k: [] for k in [None, *kinds]}
         pooled: dict = {k: [] for k in [None, *kinds]}
         chosen: dict = {k: [] for k in kinds}  # the map each fold's fit ended with
@@ -198,8 +199,8 @@ def open_set(data: Dataset | str | os.PathLike, methods: Sequence[str] = FAST_ME
     if horizon_s is not None:
         _check_horizon(horizon_s, hop_s)
         n_avg = int(round(horizon_s / hop_s))
-    data = _data(data)
-    splits = _splits(data, n_splits, fold_seed, max_folds, window_s, hop_s)
+    data = open_data(data)
+    splits = run_folds(data, n_splits, fold_seed, max_folds, window_s, hop_s)
     classes = _window_classes(data, splits)
     if len(classes) < 3:
         raise ValueError(f"the open-set protocol needs at least 3 classes (one held out, at "
@@ -215,7 +216,7 @@ def open_set(data: Dataset | str | os.PathLike, methods: Sequence[str] = FAST_ME
                              f"or more runs")
     rows = []
     for name in methods:
-        kw = {**_params(name), **(params or {}).get(name, {})}
+        kw = {**method_params(name), **(params or {}).get(name, {})}
         for novel in classes:
             got: dict = {}  # novelty method -> [(auroc, fpr, auroc over horizon, fpr), ...]
             for Xtr, ytr, Xte, yte, gtr, gte in usable[novel]:
@@ -272,8 +273,8 @@ def open_set_inputs(data: Dataset | str | os.PathLike,
         _check_horizon(h, hop_s)
     if not horizons:
         raise ValueError("horizon_s must be None, a number of seconds or a non-empty list of them")
-    data = _data(data)
-    splits = _splits(data, n_splits, fold_seed, max_folds, window_s, hop_s)
+    data = open_data(data)
+    splits = run_folds(data, n_splits, fold_seed, max_folds, window_s, hop_s)
     rows = []
     for where, channels in (NOVELTY_INPUTS if inputs is None else inputs).items():
         cols = list(range(len(data.channels))) if channels is None else \
@@ -438,7 +439,7 @@ def main(argv: Sequence[str] | None = None) -> None:
                          "print one table each and a table of the means by horizon")
     args = ap.parse_args(argv)
     methods = [m for m in args.methods.split(",") if m]
-    data = _data(args.root)
+    data = open_data(args.root)
     if args.novelty_only:
         rows = open_set_inputs(data, max_folds=args.max_folds, horizon_s=args.horizons)
         for h in args.horizons:

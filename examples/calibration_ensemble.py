@@ -25,9 +25,9 @@ def main(argv: list[str] | None = None) -> None:
     from sklearn.base import clone
 
     import classifiers
-    from classifiers.base import _cv_folds
+    from classifiers.base import cv_folds
     from classifiers.calibration import calibration_metrics, fit_calibrator
-    from classifiers.uncertainty import _data, _params, _splits
+    from classifiers.uncertainty import method_params, open_data, run_folds
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("root", help="BorealTC's folder")
@@ -35,19 +35,20 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--folds", default="3,4", help="test folds, from 1 (default 3,4)")
     args = ap.parse_args(argv)
 
-    data = _data(args.root)
-    splits = _splits(data, 5, 21, None)
+    data = open_data(args.root)
+    splits = run_folds(data)  # the 5 folds of evaluate --dataset borealtc
     print("| fold | map | cross ECE / NLL | ens_own ECE / NLL | ens_pool ECE / NLL |")
     print("| --- | --- | --- | --- | --- |")
     for f in (int(k) for k in args.folds.split(",")):
         Xtr, ytr, Xte, yte, gtr, _ = splits[f - 1]
         base = classifiers.make(args.method, sample_rate_hz=data.sample_rate_hz,
-                                channels=data.channels, random_state=0, **_params(args.method))
+                                channels=data.channels, random_state=0,
+                                **method_params(args.method))
         classes = np.unique(ytr)
         t_tr, t_te = np.searchsorted(classes, ytr), np.searchsorted(classes, yte)
         oof = np.empty((len(ytr), len(classes)))
         members = []  # (held-out indices, test outputs) of each fold model
-        for held in _cv_folds(ytr, gtr, 3, False, 0):  # the folds fit(..., cv=3) uses
+        for held in cv_folds(ytr, gtr, 3, False, 0):  # the folds fit(..., cv=3) uses
             m = clone(base).fit(Xtr[np.setdiff1d(np.arange(len(ytr)), held)],
                                 ytr[np.setdiff1d(np.arange(len(ytr)), held)])
             oof[held] = m.predict_proba(Xtr[held])

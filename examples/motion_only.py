@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> None:
 
     plan = s2r.check_sim2real("husky", "borealtc", args.root, args.methods)
     ground = get_material(args.material)
-    data, split, _, _, motor_rate = s2r._load_real(plan)
+    data, split, _, _, motor_rate = s2r.load_real(plan)
     rate = float(data.sample_rate_hz)
     W, H = int(round(PAPER_WINDOW_S * rate)), int(round(PAPER_HOP_S * rate))
     cols = [list(data.channels).index(c) for c in plan.channels]
@@ -47,25 +47,25 @@ def main(argv: list[str] | None = None) -> None:
         jobs, labels = [], []
         for c in plan.classes:
             one = dataclasses.replace(plan, classes=[c])
-            js = s2r._replay_jobs(one, {c: ground}, data, split, half, args.seconds, 1,
+            js = s2r.replay_jobs(one, {c: ground}, data, split, half, args.seconds, 1,
                                   seed0 + len(jobs), motor_rate, PAPER_WINDOW_S + 0.1)
             jobs += js
             labels += [c] * len(js)
         print(f"{len(jobs)} replays of the {half} half on {args.material}")
         with make_executor("local", args.workers) as ex:
-            results = ex.map(s2r._drive, jobs)
+            results = ex.map(s2r.drive, jobs)
         X, y = [], []
         for c, res in zip(labels, results, strict=True):
             if res["x"] is not None and len(res["x"]) >= W:
-                w = s2r._windows(res["x"], W, H)
+                w = s2r.cut_windows(res["x"], W, H)
                 X.append(w)
                 y += [c] * len(w)
         return np.concatenate(X), np.array(y)
 
     X_sim, y_sim = replays("calibration", s2r.TRAIN_SEED0)
     X_simt, y_simt = replays("evaluation", s2r.TEST_SEED0)
-    X_cal, y_cal, _ = s2r._real_set(data, split, "calibration", cols, W, H)
-    X_eval, y_eval, _ = s2r._real_set(data, split, "evaluation", cols, W, H)
+    X_cal, y_cal, _ = s2r.real_set(data, split, "calibration", cols, W, H)
+    X_eval, y_eval, _ = s2r.real_set(data, split, "evaluation", cols, W, H)
     print("\nBalanced accuracy % with every class driven on one ground (recall per class):\n")
     print("| method | direction | balanced | " + " | ".join(plan.classes) + " |")
     print("| --- | --- | --- |" + " --- |" * len(plan.classes))

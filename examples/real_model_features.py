@@ -30,19 +30,19 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
 
     plan = s2r.check_sim2real("husky", "borealtc", args.root, "rf-tdf")
-    data, split, speeds, _, motor_rate = s2r._load_real(plan)
+    data, split, speeds, _, motor_rate = s2r.load_real(plan)
     rate = float(data.sample_rate_hz)
     W, H = int(round(PAPER_WINDOW_S * rate)), int(round(PAPER_HOP_S * rate))
     cols = [list(data.channels).index(c) for c in plan.channels]
-    X_cal, y_cal, _ = s2r._real_set(data, split, "calibration", cols, W, H)
-    X_eval, y_eval, _ = s2r._real_set(data, split, "evaluation", cols, W, H)
+    X_cal, y_cal, _ = s2r.real_set(data, split, "calibration", cols, W, H)
+    X_eval, y_eval, _ = s2r.real_set(data, split, "evaluation", cols, W, H)
     clf = classifiers.make("rf-tdf", sample_rate_hz=rate, channels=plan.channels,
                            random_state=0, **plan.methods["rf-tdf"]).fit(X_cal, y_cal)
     X_sim, y_sim = [], []
     for k, c in enumerate(plan.classes):
         job = (plan.robot, get_material(plan.mapping[c]), float(np.median(speeds[c])), 10.0,
                args.seed + k, plan.channels, motor_rate, None, plan.variation)
-        w = s2r._windows(s2r._drive(job)["x"], W, H)
+        w = s2r.cut_windows(s2r.drive(job)["x"], W, H)
         X_sim.append(w)
         y_sim += [c] * len(w)
     X_sim, y_sim = np.concatenate(X_sim), np.array(y_sim)

@@ -70,12 +70,12 @@ def test_calibrated_fit_saves_loads_and_lowers_held_out_nll(tmp_path) -> None:
 
 @pytest.mark.parametrize("method", ["sarcevic2023", "cnn1d"])
 def test_cross_fitted_calibration_uses_every_window(method: str) -> None:
-    from classifiers.base import _cv_folds
+    from classifiers.base import cv_folds
     from classifiers.calibration import negative_log_likelihood
 
     X, y, g = _toy(seed=1)
     Xt, yt, _ = _toy(n_per=60, seed=2)  # enough windows to see a 5 % false-alarm rate
-    folds = _cv_folds(y, g, 3, False, 0)
+    folds = cv_folds(y, g, 3, False, 0)
     assert sorted(np.concatenate(folds).tolist()) == list(range(len(y)))
     for held in folds:  # whole runs held, and every class keeps runs to train on
         assert not set(g[held]) & set(np.delete(g, held))

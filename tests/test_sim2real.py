@@ -79,7 +79,7 @@ def test_a_tiny_run_writes_every_file_and_the_model_runs_in_the_loop(made_up_roo
 
 def test_a_simulated_drive_is_held_as_the_real_logs_are() -> None:
     job = ("husky", get_material("asphalt"), 0.3, 1.0, 0, s2r.IMU + s2r.MOTOR, 6.5, None, 1.0)
-    res = s2r._drive(job)
+    res = s2r.drive(job)
     x = res["x"]
     assert x.shape == (100, 10) and x.dtype == np.float32  # 1 s at 100 Hz
     assert abs(float(np.median(x[:, 5])) - 9.81) < 1.0  # acc_z, sixth in the real order
@@ -168,7 +168,7 @@ def test_bad_input_is_refused_before_any_simulation(change, match, made_up_root,
     def never(*a, **k):
         raise AssertionError("simulated despite bad input")
 
-    monkeypatch.setattr(s2r, "_drive", never)
+    monkeypatch.setattr(s2r, "drive", never)
     (tmp_path / "empty").mkdir()
     no_pro = tmp_path / "no_pro"
     for cls in ("ICE", "ASPHALT"):
@@ -195,7 +195,7 @@ def _first_drive(root, tmp_path, monkeypatch, materials, **kw) -> tuple:
         seen.append(job)
         raise RuntimeError("stop after the first drive")
 
-    monkeypatch.setattr(s2r, "_drive", stop)
+    monkeypatch.setattr(s2r, "drive", stop)
     with pytest.raises(RuntimeError, match="stop after"):
         s2r.sim2real("husky", root, tmp_path / "out", methods="rf-tdf",
                      classes=["ICE", "ASPHALT"], materials=materials, seconds=2.5, speeds=1,
@@ -233,7 +233,7 @@ def test_drives_vary_as_asked(made_up_root, tmp_path, monkeypatch) -> None:
     assert _first_drive(made_up_root, tmp_path, monkeypatch, None, variation=0)[-1] == 0.0
     monkeypatch.undo()  # the real drives
     job = ("husky", get_material("ice"), 0.3, 1.0, 0, s2r.IMU, 6.5, None)
-    a, b, c = (s2r._drive(job + (v,))["x"] for v in (1.0, 1.0, 0.0))
+    a, b, c = (s2r.drive(job + (v,))["x"] for v in (1.0, 1.0, 0.0))
     assert np.array_equal(a, b) and not np.array_equal(a, c)
 
 
@@ -241,7 +241,7 @@ def test_drives_vary_as_asked(made_up_root, tmp_path, monkeypatch) -> None:
 def test_on_borealtc_the_split_is_calibrate_sims_and_the_speeds_are_real() -> None:
     plan = s2r.check_sim2real("husky", "borealtc", BOREALTC, "rf-tdf")
     assert plan.classes == list(cal.DEFAULT_MAPPING) and plan.mapping == cal.DEFAULT_MAPPING
-    data, split, speeds, top, motor_rate = s2r._load_real(plan)
+    data, split, speeds, top, motor_rate = s2r.load_real(plan)
     assert motor_rate == pytest.approx(6.5, abs=0.1) and top == 1.0
     for c in plan.classes:
         h = split[c]

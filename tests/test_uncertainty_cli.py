@@ -108,10 +108,10 @@ def test_open_set_and_calibration_on_a_tree_in_borealtc_layout(tmp_path, capsys)
 
 def test_open_set_on_a_simulated_dataset_folds_by_run(tmp_path, capsys) -> None:
     from classifiers.data import load_dataset
-    from classifiers.uncertainty import _splits
+    from classifiers.uncertainty import run_folds
 
     data = write_h5(tmp_path / "d.h5")
-    splits = _splits(load_dataset(data), 2, 21, None, window_s=0.25, hop_s=0.25)
+    splits = run_folds(load_dataset(data), 2, 21, None, window_s=0.25, hop_s=0.25)
     assert len(splits) == 2
     for _, ytr, _, yte, gtr, gte in splits:
         assert not set(gtr) & set(gte) and set(ytr) == set(yte) == {"concrete", "grass", "sand"}

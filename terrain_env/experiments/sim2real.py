@@ -228,9 +228,11 @@ def _wheel_speed(x: np.ndarray, channels: Sequence[str]) -> float:
     return float(np.abs(vel.mean(axis=1)).mean())
 
 
-def _load_real(plan: Plan):
-    """The real runs (with motor: the run set ``calibrate-sim`` splits), the split, each
-    class's drive speeds and the motor rate."""
+def load_real(plan: Plan) -> tuple:
+    """``(data, split, speeds, top, motor_rate)``: the real runs (with motor: the run set
+    ``calibrate-sim`` splits), the split into halves, each class's real drive speeds, the
+    robot's top speed and the motor rate. With :func:`real_set`, :func:`replay_jobs` and
+    :func:`drive`, the pieces a custom sim-to-real study reuses (``examples/motion_only.py``)."""
     from terrain_env.robots.rover.model import get_rover
 
     data, split = cal.load_split(plan.root, plan.classes)  # no-motor runs: listed
@@ -258,20 +260,21 @@ def _load_real(plan: Plan):
     return data, split, speeds, top, motor_rate
 
 
-def _windows(x: np.ndarray, W: int, H: int) -> np.ndarray:
+def cut_windows(x: np.ndarray, W: int, H: int) -> np.ndarray:
+    """Windows ``[n, W, C]`` of ``W`` samples every ``H`` of a stream ``x [T, C]``."""
     starts = np.arange(0, len(x) - W + 1, H)
     return x[starts[:, None] + np.arange(W)[None]]
 
 
-def _real_set(data, split: Mapping[str, Mapping[str, list]], half: str,
-              cols: list[int], W: int, H: int) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def real_set(data, split: Mapping[str, Mapping[str, list]], half: str,
+             cols: list[int], W: int, H: int) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Windows and labels of one half's runs (runs shorter than a window give none)."""
     want = {rid: c for c, h in split.items() for rid in h[half]}
     X, y, used = [], [], []
     for r in data.runs:
         rid = r["attrs"]["run_id"]
         if rid in want and len(r["sensors"]) >= W:
-            w = _windows(np.asarray(r["sensors"], np.float32)[:, cols], W, H)
+            w = cut_windows(np.asarray(r["sensors"], np.float32)[:, cols], W, H)
             X.append(w)
             y += [want[rid]] * len(w)
             used.append(rid)
@@ -289,7 +292,7 @@ def _hold(x: np.ndarray, rate_hz: float, hold_hz: float) -> np.ndarray:
     return x[idx][j]
 
 
-def _drive(job: tuple) -> dict:
+def drive(job: tuple) -> dict:
     """One simulated drive as the real logs would hold it: ``{"x": [n, C] at RATE_HZ or None,
     "termination": ...}``. Module-level for the executors; the material travels with the job
     and is put in place here (so fitted materials reach worker processes)."""
@@ -332,9 +335,9 @@ def _jobs(plan: Plan, mats: Mapping[str, TerrainMaterial], speeds: Mapping[str, 
     return jobs
 
 
-def _replay_jobs(plan: Plan, mats: Mapping[str, TerrainMaterial], data, split, half: str,
-                 seconds: float, runs: int, seed0: int, motor_rate: float,
-                 min_s: float) -> list[tuple]:
+def replay_jobs(plan: Plan, mats: Mapping[str, TerrainMaterial], data, split, half: str,
+                seconds: float, runs: int, seed0: int, motor_rate: float,
+                min_s: float) -> list[tuple]:
     """``runs`` drives per piece of every ``half`` run, cut into pieces of at most
     ``seconds`` (pieces under ``min_s`` dropped): each replays the piece's motion, the mean
     wheel speed and the yaw rate of the gyro after a :data:`MOTION_SMOOTH_S` moving average."""
@@ -372,7 +375,7 @@ def _sim_set(jobs: list[tuple], results: list[dict], plan: Plan, W: int, H: int
         x = res["x"]
         n = 0 if x is None or len(x) < W else len(x) - W + 1
         if n:
-            w = _windows(x, W, H)
+            w = cut_windows(x, W, H)
             X.append(w)
             y += [cls] * len(w)
         speed = float(np.abs(job[2][:, 0]).mean()) if isinstance(job[2], np.ndarray) else job[2]
@@ -451,35 +454,35 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
     check_outputs(sim2real_paths(out, list(plan.methods)),
                   {"--root": plan.root, "--materials": plan.materials}, force, "force=True")
     began = time.perf_counter()
-    data, split, real_speeds, top, motor_rate = _load_real(plan)
-    drive = {c: cal.drive_speeds(real_speeds[c], speeds, top) for c in plan.classes}
+    data, split, real_speeds, top, motor_rate = load_real(plan)
+    class_speeds = {c: cal.drive_speeds(real_speeds[c], speeds, top) for c in plan.classes}
     rate = float(data.sample_rate_hz)
     W, H = int(round(PAPER_WINDOW_S * rate)), int(round(PAPER_HOP_S * rate))
     cols = [list(data.channels).index(c) for c in plan.channels]
-    X_cal, y_cal, cal_runs = _real_set(data, split, "calibration", cols, W, H)
-    X_eval, y_eval, eval_runs = _real_set(data, split, "evaluation", cols, W, H)
+    X_cal, y_cal, cal_runs = real_set(data, split, "calibration", cols, W, H)
+    X_eval, y_eval, eval_runs = real_set(data, split, "evaluation", cols, W, H)
     # fitted materials by name inside the block, the catalogue's outside it
     mats = {c: plan.fitted.get(plan.mapping[c], get_material(plan.mapping[c]))
             for c in plan.classes}
     if plan.drives == "replay":  # training: the calibration half's motions; test: the other's
         min_s = PAPER_WINDOW_S + 0.1
-        train_jobs = _replay_jobs(plan, mats, data, split, "calibration", seconds, plan.runs,
+        train_jobs = replay_jobs(plan, mats, data, split, "calibration", seconds, plan.runs,
                                   TRAIN_SEED0, motor_rate, min_s)
-        test_jobs = _replay_jobs(plan, mats, data, split, "evaluation", seconds, plan.runs,
+        test_jobs = replay_jobs(plan, mats, data, split, "evaluation", seconds, plan.runs,
                                  TEST_SEED0, motor_rate, min_s)
         _check_seeds(max(len(train_jobs), len(test_jobs)))
         what = f"replays of the real runs' motion in pieces of up to {seconds:g} s"
     else:
-        train_jobs = _jobs(plan, mats, drive, seconds, plan.runs, TRAIN_SEED0, motor_rate)
-        test_jobs = _jobs(plan, mats, drive, seconds, plan.runs, TEST_SEED0, motor_rate)
+        train_jobs = _jobs(plan, mats, class_speeds, seconds, plan.runs, TRAIN_SEED0, motor_rate)
+        test_jobs = _jobs(plan, mats, class_speeds, seconds, plan.runs, TEST_SEED0, motor_rate)
         what = f"lane drives of {seconds:g} s"
     log(f"real: {len(cal_runs)} calibration runs ({len(y_cal)} windows), {len(eval_runs)} "
         f"evaluation runs ({len(y_eval)} windows); simulating {len(train_jobs)} + "
         f"{len(test_jobs)} {what}")
     t0 = time.perf_counter()
     with make_executor("local", workers) as ex:
-        train_res = ex.map(_drive, train_jobs)
-        test_res = ex.map(_drive, test_jobs)
+        train_res = ex.map(drive, train_jobs)
+        test_res = ex.map(drive, test_jobs)
     sim_s = time.perf_counter() - t0
     X_sim, y_sim, train_log = _sim_set(train_jobs, train_res, plan, W, H)
     X_simt, y_simt, test_log = _sim_set(test_jobs, test_res, plan, W, H)
@@ -544,7 +547,7 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
            "methods": plan.methods,
            "split": {c: split[c] for c in names},
            "real_windows": {"calibration": int(len(y_cal)), "evaluation": int(len(y_eval))},
-           "drive_speeds": drive, "drives": {"train": train_log, "test": test_log},
+           "drive_speeds": class_speeds, "drives": {"train": train_log, "test": test_log},
            "skipped_runs": data.meta.get("skipped", []),
            "rows": rows, "seconds_taken": round(time.perf_counter() - began, 1),
            "versions": _versions()}
