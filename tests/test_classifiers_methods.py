@@ -1,4 +1,4 @@
-"""Method-specific behaviour of bai2019 and sarcevic2023 beyond the generic suite."""
+"""Method-specific behaviour of bai2019, sarcevic2023 and the SVMs beyond the generic suite."""
 
 import numpy as np
 import pytest
@@ -57,3 +57,37 @@ def test_bai_loss_curve_and_momentum():
         classifiers.make("bai2019", update="sgd", **kw).fit(X, y)
     with pytest.raises(ValueError, match=r"needs channels \['acc_q'\]"):
         classifiers.make("bai2019", axes=("acc_q",), channels=IMU).fit(X, y)
+
+
+@pytest.mark.parametrize("method", ["svm-fft", "tdf-svm"])
+def test_svm_loads_without_refitting_and_refits_when_it_cannot_trust_the_saved_svc(
+        method, tmp_path, monkeypatch):
+    from sklearn.svm import SVC
+
+    from classifiers import io
+
+    X, y = data(n=80)
+    clf = classifiers.make(method, sample_rate_hz=100.0, channels=IMU).fit(X, y)
+    want = clf.predict_proba(X)
+    path = tmp_path / "svm.safetensors"
+    io.save(clf, path)
+    fit = SVC.fit
+
+    def no_fit(*a, **k):
+        raise AssertionError("refitted on load")
+
+    monkeypatch.setattr(SVC, "fit", no_fit)
+    np.testing.assert_array_equal(io.load(path).predict_proba(X), want)
+    # another scikit-learn version saved it, or its probe no longer predicts alike: refit
+    monkeypatch.setattr(SVC, "fit", fit)
+    for change in ({"sklearn": "0.0"}, {"probe": (np.asarray(clf.svc_meta_["probe"]) + 0.1)
+                                        .tolist()}):
+        other = io.load(path)
+        other.svc_meta_ = {**other.svc_meta_, **change}
+        calls: list[int] = []
+        monkeypatch.setattr(SVC, "fit", lambda self, *a, calls=calls, **k: calls.append(1) or
+                            fit(self, *a, **k))
+        other._after_load()
+        assert calls == [1]
+        np.testing.assert_array_equal(other.predict_proba(X), want)
+        monkeypatch.setattr(SVC, "fit", fit)

@@ -2,8 +2,12 @@
 
 Saving never pickles: the random forest is kept as flat tree arrays and predicted by our own
 traversal (same comparisons as scikit-learn: float32 features against float64 thresholds); the
-SVMs keep their standardised training features and are refitted on load (libsvm is deterministic
-for a fixed ``random_state``, so predictions are identical).
+SVMs keep the fitted ``SVC``'s own arrays (support vectors, dual coefficients, Platt
+parameters), put back on load without refitting when the scikit-learn version is the one that
+saved them and a stored probe predicts as it did; otherwise (another version) they are
+refitted from the standardised training features, also kept (libsvm is deterministic for a
+fixed ``random_state``, so predictions are identical; a refit of a BorealTC-sized set takes
+tens of seconds).
 """
 
 from __future__ import annotations
@@ -72,14 +76,65 @@ class _SVMModel(_FeatureModel):
         keep = evenly_spaced(len(Z), self.max_train_windows)  # libsvm is O(n^2)
         Z, y = Z[keep], y[keep]
         self.train_features_, self.train_labels_ = Z.astype(np.float64), y.astype(np.int64)
-        self._after_load()
+        self._refit()
+        self._keep_svc()
 
-    def _after_load(self) -> None:
+    def _new_svc(self) -> SVC:
+        return SVC(C=self.C, gamma=self.gamma, probability=True, random_state=self.random_state)
+
+    def _refit(self) -> None:
         with warnings.catch_warnings():  # scikit-learn 1.9 deprecates probability=True
             warnings.simplefilter("ignore", FutureWarning)
-            self.model_ = SVC(C=self.C, gamma=self.gamma, probability=True,
-                              random_state=self.random_state)
+            self.model_ = self._new_svc()
             self.model_.fit(self.train_features_, self.train_labels_)
+
+    def _keep_svc(self) -> None:
+        """The fitted SVC's attributes as saveable state: numeric arrays as ``svc_array_<i>_``
+        (in the weights file), the rest in ``svc_meta_``, with a probe of its outputs."""
+        import sklearn
+
+        for key in [k for k in vars(self) if k.startswith("svc_array_")]:
+            delattr(self, key)
+        meta, names = {}, []
+        for key, value in sorted(vars(self.model_).items()):
+            if not (key.startswith("_") or key.endswith("_")):
+                continue  # a constructor parameter: the constructor sets it
+            if isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
+                setattr(self, f"svc_array_{len(names)}_", value)
+                names.append(key)
+            else:
+                meta[key] = value
+        probe = self.train_features_[:8]
+        self.svc_meta_ = {"attrs": meta, "arrays": tuple(names),
+                          "sklearn": sklearn.__version__,
+                          "probe": self.model_.predict_proba(probe).round(12).tolist()}
+
+    def _after_load(self) -> None:
+        if not self._restore_svc():
+            self._refit()
+
+    def _restore_svc(self) -> bool:
+        """Put the saved SVC back without refitting; False where it cannot be trusted."""
+        import sklearn
+
+        state = getattr(self, "svc_meta_", None)
+        if not state or state.get("sklearn") != sklearn.__version__:
+            return False
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", FutureWarning)
+                model = self._new_svc()
+            for key, value in state["attrs"].items():
+                setattr(model, key, value)
+            for i, key in enumerate(state["arrays"]):
+                setattr(model, key, np.asarray(getattr(self, f"svc_array_{i}_")))
+            probe = model.predict_proba(self.train_features_[:8])
+        except (AttributeError, KeyError, TypeError, ValueError):
+            return False
+        if not np.allclose(probe, np.asarray(state["probe"]), rtol=0, atol=1e-9):
+            return False
+        self.model_ = model
+        return True
 
     def _predict_proba(self, X: np.ndarray) -> np.ndarray:
         proba = np.zeros((len(X), len(self.classes_)))
