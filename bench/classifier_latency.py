@@ -16,6 +16,9 @@ Numbers: docs/results/2026-12-13-classifier-latency.md.
   (untrained weights: the time does not depend on them).
 * tcn: one 1.7 s, 100 Hz BorealTC window (acc + gyro, + the eight motor channels) through
   ``predict_proba``, default size (the time does not depend on the weights).
+* load: ``classifiers.io.load`` of a saved ``svm-fft`` (4000 training windows of 1.7 s at
+  100 Hz, 6 channels), which puts the fitted SVC back, against refitting it from the stored
+  training features (what a file from another scikit-learn version costs).
 * ``--loop``: the rover with a ``sarcevic2023`` belief in the loop, IMU only and IMU + motor
   channels, with the EMA or the Bayes filter (and novelty), against bare physics
   (``bench/env_step.py``'s method; needs MuJoCo). The models are fitted on a short rover
@@ -201,6 +204,28 @@ def bench_tcn(repeats: int = 300) -> dict:
     return out
 
 
+def bench_load(n: int = 4000) -> dict:
+    import tempfile
+
+    from classifiers import io
+
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(n, 170, 6))
+    y = np.repeat(np.array(["a", "b", "c", "d"]), n // 4)
+    for k in range(4):
+        X[y == "abcd"[k]] *= 1.0 + 0.3 * k
+    clf = classifiers.make("svm-fft", sample_rate_hz=100.0, channels=IMU).fit(X, y)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "svm.safetensors"
+        io.save(clf, path)
+        loaded = io.load(path)
+        load_s = best_of(lambda: io.load(path), 3)
+        refit_s = best_of(loaded._refit, 1)
+    return {"svm_fft_train_windows": n,
+            "svm_fft_support_vectors": int(len(clf.model_.support_vectors_)),
+            "svm_fft_load_s": load_s, "svm_fft_refit_on_load_s": refit_s}
+
+
 def bench_motor_loop(steps: int = 1500, repeats: int = 3) -> dict:
     """env.step / bare physics with a sarcevic2023 belief (IMU, IMU + motor) on the rover."""
     import importlib.util
@@ -268,13 +293,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--loop", action="store_true", help="also the rover with a belief in the "
                     "loop, IMU only and IMU + motor (needs MuJoCo; about a minute)")
-    names = ("sarcevic", "filters", "bai", "fusion", "tcn")
+    names = ("sarcevic", "filters", "bai", "fusion", "tcn", "load")
     ap.add_argument("--only", nargs="+", choices=names, default=names)
     ap.add_argument("--repeats", type=int, default=3, help="--loop: runs per case, the fastest "
                     "kept for env.step and for bare physics (more: steadier on a shared machine)")
     args = ap.parse_args()
     benches = {"sarcevic": bench_sarcevic, "filters": bench_filters, "bai": bench_bai,
-               "fusion": bench_fusion, "tcn": bench_tcn}
+               "fusion": bench_fusion, "tcn": bench_tcn, "load": bench_load}
     results = {"cpu": cpu_model(), "threads": 1, "numpy": np.__version__}
     for name in args.only:
         results.update(benches[name]())
