@@ -5,7 +5,8 @@
 
 Three cases: the rover with ``sarcevic2023`` (0.5 s windows, layout ``sarcevic2023``), the
 rover with ``bai2019`` (1 s windows at 100 Hz, layout ``bai2019``) and the quadruped with
-``sarcevic2023`` (1.0 s windows, layout ``fusion2025``). Per case:
+``sarcevic2023`` (0.5 s windows, layout ``fusion2025``; chosen on design seeds with
+``--design --window-s``, docs/results/2026-12-25-bayes-quadruped-variation.md). Per case:
 
 1. Train on a training recording (collection seed 0), calibration ``temperature-floor`` on
    held-out training runs (falling back to ``temperature``, the floor-0 limit, where the floor
@@ -197,7 +198,7 @@ CASES = (
     Case("rover-bai2019", "rover", "bai2019", "bai2019", (0.4, 0.8, 1.2, 1.6, 2.0), 3, 40.0,
          1.0, 0.25, 100.0, {"epochs": 100}, 1.2),
     Case("quadruped-sarcevic2023", "quadruped", "sarcevic2023", "fusion2025", (0.4, 0.7, 1.0),
-         4, 30.0, 1.0, 0.05, None, SARCEVIC),
+         4, 30.0, 0.5, 0.05, None, SARCEVIC),
 )
 
 
