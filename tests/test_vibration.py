@@ -91,6 +91,20 @@ def test_the_vibration_grows_with_speed_ground_and_torque() -> None:
     assert level(speed=0.0, v=tone) == 0.0  # a standing robot's drivetrain is quiet
 
 
+def test_wheels_creeping_at_rest_strike_no_lugs() -> None:
+    vib = ChassisVibration(ripple_ms2=0.0, ripple_per_nm=0.0)
+
+    def level(speed: float) -> float:
+        x = _rolling(speed=speed)
+        return float((add_vibration(x, CHANNELS, RATE, vib, RADIUS, 1.0, 30.0, 1)[:, 0]
+                      - x[:, 0]).std())
+
+    # the solver's mm/s creep of a standing robot: the impacts have faded (tanh((v / 2 cm/s)^2))
+    assert level(0.003) < 0.03 * math.sqrt(0.003 / 0.3) * level(0.3)
+    # from the slowest calibration drive up, the square root alone
+    assert level(0.05) == pytest.approx(math.sqrt(0.05 / 0.3) * level(0.3), rel=0.05)
+
+
 def test_blocks_and_whole_stream_agree() -> None:
     x, vib = _rolling(seconds=2.0), ChassisVibration()
     whole = add_vibration(x, CHANNELS, RATE, vib, RADIUS, 1.0, 30.0, seed=11)

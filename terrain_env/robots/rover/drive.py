@@ -2,7 +2,8 @@
 
 Velocity and speed modes rate-limit the commanded speed and close a yaw-rate loop on the
 (noisy) gyro: skid steering needs a wheel-speed split that depends on the ground's grip, so
-feed-forward alone barely turns on concrete. The lane assist (a Stanley law, as a rate, plus
+feed-forward alone barely turns on concrete; told to stand still (no speed, no yaw rate) the
+wheels hold and the loop rests. The lane assist (a Stanley law, as a rate, plus
 the lane's curvature as feed-forward) steers onto the task's lane. Wheels mode passes wheel
 speeds through.
 """
@@ -62,6 +63,12 @@ class RoverDrive:
             e_y, e_psi, curvature = lane
             yaw_rate += stanley_yaw_rate(e_y, e_psi, self.v_cmd) + self.v_cmd * curvature
         yaw_rate = min(max(yaw_rate, -rob.max_yaw_rate), rob.max_yaw_rate)
+        if self.v_cmd == 0.0 and yaw_rate == 0.0:
+            # told to stand still: the wheels hold, as a drive controller's zero command does.
+            # The yaw loop would turn the robot in place to null the gyro's bias (cm/s at the
+            # rims for a 1 deg/s bias), where BorealTC's Husky at rest reads under 1 mm/s
+            self.yaw_int = 0.0
+            return np.zeros(4), 0.0
         err = yaw_rate - self.gyro_z
         self.yaw_int = min(max(self.yaw_int + YAW_KI * err * dt, -YAW_INT_MAX), YAW_INT_MAX)
         return rob.wheel_speeds(self.v_cmd, yaw_rate + YAW_KP * err + self.yaw_int), yaw_rate

@@ -8,14 +8,15 @@ to the clean IMU columns of each stream block, before the sensor noise:
 
 * **Excitation** (a base acceleration ``u`` of the mount, per axis ``k``, m/s^2)::
 
-      u_k = axis_gain_k * (impact_ms2 * e * sqrt(v / 1 m/s) * LP_b(n_k)(t)
+      u_k = axis_gain_k * (impact_ms2 * e * sqrt(v / 1 m/s) * tanh((v / 0.02)^2) * LP_b(n_k)(t)
                            + (ripple_ms2 + ripple_per_nm * |tau|) * tanh(v / 0.05) * r(t))
 
   ``v`` is the mean wheel rim speed (m/s), ``|tau|`` the mean wheel torque magnitude (N m),
   ``e`` the ground's ``impact_excitation`` (a material field; the mean over the four wheels'
   materials), ``n_k`` unit-variance differenced white noise (lug impacts: each kick is undone,
   so the base stays put and the input has no power at 0 Hz; their rate grows with the speed,
-  so their power does, hence the square root), low-passed (first order) at the ground's
+  so their power does, hence the square root; below ~2 cm/s the strikes fade out, see
+  :data:`IMPACT_ON`), low-passed (first order) at the ground's
   ``impact_bandwidth_hz`` ``b`` (a material field, the wheels' mean: a lug strike on hard,
   brittle ground is short and wide-band, on soft ground long and dull) and ``r`` the
   drivetrain tone: unit-rms sines at ``ripple_order`` cycles per wheel revolution of each
@@ -60,6 +61,14 @@ RANGES: dict[str, tuple[float, float]] = {
     "rock_radius_m": (0.02, 1000.0),
 }
 SPEED_ON = 0.05  # m/s: the drivetrain tone fades in over the first few cm/s (tanh(v / this))
+#: m/s: the lug impacts fade in as ``tanh((v / IMPACT_ON)^2)``. The square root alone has an
+#: infinite slope at 0: a Husky told to stand still, whose wheels creep and jitter at 2-8 mm/s
+#: in the contact solver, had 0.05-0.09 of its 1 m/s impact level, and its IMU at rest shook
+#: 1.5-2x as much as BorealTC's, whose wheels read under 1 mm/s there
+#: (``examples/standstill_noise.py``). A strike needs the tyre to roll onto a lug, and its
+#: energy goes with the speed squared: under 2 cm/s they fade (at 3 mm/s to 0.02), while at
+#: the slowest calibration drive (``calibrate.MIN_SPEED``, 0.05 m/s) the factor is 0.99999.
+IMPACT_ON = 0.02
 
 
 @dataclasses.dataclass(frozen=True)
@@ -177,7 +186,7 @@ class VibrationState:
         vibrate(src, wpos0, wvel0, trq0, ids, impact_table, self.dt, self.radius, self.seed,
                 self.count, self.A, self.B, self.C, self.state, self.gain, v.impact_ms2,
                 v.ripple_ms2, v.ripple_per_nm, v.ripple_order, self.phase, self.inv_rock,
-                SPEED_ON, block, acc0, gyro0)
+                SPEED_ON, IMPACT_ON, block, acc0, gyro0)
         self.count += src.shape[0]
         zd_x, zd_y = self.state[0, 1], self.state[1, 1]
         self.last_gyro[:] = (zd_y * self.inv_rock[0], zd_x * self.inv_rock[1],
@@ -212,7 +221,7 @@ def hashed_normal(seed, index, axis):
 @njit(cache=True)
 def vibrate(src, wpos0, wvel0, trq0, ids, impact_table, dt, radius, seed, count, A, B, C, state,
             gain, impact_ms2, ripple_ms2, ripple_per_nm, order, phase, inv_rock, speed_on,
-            block, acc0, gyro0):
+            impact_on, block, acc0, gyro0):
     """The model of the module docstring over one block (``state`` updated in place)."""
     e, b, n = 0.0, 0.0, 0
     for w in range(4):
@@ -231,7 +240,7 @@ def vibrate(src, wpos0, wvel0, trq0, ids, impact_table, dt, radius, seed, count,
         v *= radius / 4.0
         tq /= 4.0
         tone *= (ripple_ms2 + ripple_per_nm * tq) * math.tanh(v / speed_on) / math.sqrt(2.0)
-        impact = impact_ms2 * e * math.sqrt(v)
+        impact = impact_ms2 * e * math.sqrt(v) * math.tanh((v / impact_on) ** 2)
         for k in range(3):
             kick = hashed_normal(seed, count + i, k) - hashed_normal(seed, count + i - 1, k)
             state[k, 2] += alpha * (kick * _HALF_SQRT2 - state[k, 2])
