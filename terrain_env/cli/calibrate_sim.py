@@ -39,16 +39,23 @@ the IMU columns), and checked on drives simulated with it; --trials counts trial
 (0: measure the prior only). Writes DIR/materials.json (with a "vibration" entry that
 sim2real --materials reads) and DIR/vibration.md (per-axis tables before and after).
 
+With --rest, the robot's IMU white noise is fitted per axis instead, on the real runs'
+stretches standing still (both wheel speeds under 1 mm/s for 3 s or more; calibration half,
+the evaluation half's stretches the check): per axis at 100 Hz the std after a 1 s moving
+average and the median absolute step, against the robot told to stand still on asphalt
+(--drives seeds of --seconds each; --trials fixed-point iterations, default 8, 0: measure
+only). Writes DIR/rest.json (the fitted imu_noise) and DIR/rest.md.
+
 Default mapping: ASPHALT=asphalt, FLOORING=flooring, ICE=ice, SANDY_LOAM=sandy_loam,
 SNOW=deep_snow."""
 
 EXAMPLES = (
     "terrain-env calibrate-sim --robot husky --dataset borealtc --root data/borealtc "
     "--out runs/calibrate/husky",
-    "terrain-env calibrate-sim --root data/borealtc --classes ICE,SNOW --trials 6 "
-    "--seconds 3 --out runs/calibrate/small",
     "terrain-env calibrate-sim --robot husky --root data/borealtc --vibration --trials 600 "
     "--seconds 8 --out runs/calibrate/husky-vibration",
+    "terrain-env calibrate-sim --robot husky --root data/borealtc --rest --seconds 6 "
+    "--out runs/calibrate/husky-rest",
 )
 
 
@@ -74,6 +81,9 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p.add_argument("--vibration", action="store_true",
                    help="fit the robot's chassis vibration model and the materials' "
                         "impact_excitation (trials in all; 0: measure only)")
+    p.add_argument("--rest", action="store_true",
+                   help="fit the robot's per-axis IMU white noise to the real runs' stretches "
+                        "standing still (--trials iterations, default 8; 0: measure only)")
     p.add_argument("--workers", type=int_upto(256), default=1, metavar="N",
                    help="parallel drives (local processes)")
     p.add_argument("--seed", type=seed_int, default=0, metavar="N", help="sampler seed")
@@ -82,8 +92,12 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
 
 
 def run(args: argparse.Namespace) -> Outcome:
+    if args.vibration and args.rest:
+        raise ValueError("--vibration and --rest are two fits; give one")
     if args.vibration:
         return _run_vibration(args)
+    if args.rest:
+        return _run_rest(args)
     from terrain_env.experiments.calibrate import (
         calibrate,
         calibrate_paths,
@@ -125,6 +139,29 @@ def _run_vibration(args: argparse.Namespace) -> Outcome:
               f"{r['distance_before']:.3f} -> {r['distance_after']:.3f} (check seeds "
               f"{r['check_distance_before']:.3f} -> {r['check_distance_after']:.3f})")
     return _outcome(args, doc, began)
+
+
+def _run_rest(args: argparse.Namespace) -> Outcome:
+    from terrain_env.experiments.calibrate import CHECK_SEED0, DRIVE_SEED0
+    from terrain_env.experiments.calibrate_rest import fit_rest, rest_paths
+
+    check_paths(args, rest_paths(args.out), {"--root": args.root}, record_beside=args.out,
+                folder=True)
+    began = since()
+    doc = fit_rest(args.robot, args.root, args.out, dataset=args.dataset,
+                   classes=args.classes, mapping=args.mapping,
+                   iterations=8 if args.trials is None else args.trials,
+                   seconds=args.seconds, seeds=args.drives, force=args.force)
+    print(f"distance {doc['distance_before']:.3f} -> {doc['distance_after']:.3f}"
+          + (f" (check {doc['check_distance_before']:.3f} -> "
+             f"{doc['check_distance_after']:.3f})" if doc["real_check"] else ""))
+    for a, n in doc["imu_noise"].items():
+        print(f"{a:<7} white_std {doc['imu_noise_before'][a]['white_std']:.4g} -> "
+              f"{n['white_std']:.4g}")
+    out = Path(args.out)
+    return Outcome({"seed": args.seed, "drives": range(DRIVE_SEED0, DRIVE_SEED0 + args.drives),
+                    "check": range(CHECK_SEED0, CHECK_SEED0 + args.drives)},
+                   written_since(out, began), out)
 
 
 def _outcome(args: argparse.Namespace, doc: dict, began: float) -> Outcome:

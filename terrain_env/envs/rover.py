@@ -73,6 +73,9 @@ class RoverEnv(TerrainEnv):
         self.task = TASKS[task](task_config)
         self.task_config = self.task.config
         self.drive = RoverDrive(self.robot, action_mode)
+        if self.robot.imu_noise and (noise_overrides is None or isinstance(noise_overrides,
+                                                                           dict)):
+            noise_overrides = {**dict(self.robot.imu_noise), **(noise_overrides or {})}
         super().__init__(layout, frame_skip, sensor_noise, noise_overrides, texture_seed,
                          render_mode, width, height, material_variation)
         n_act = rover.ACTION_MODES[action_mode][0]

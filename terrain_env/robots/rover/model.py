@@ -18,6 +18,7 @@ import numpy as np
 
 from terrain_env.robots.rover.constants import MAX_SPEED, WHEEL_RADIUS
 from terrain_env.robots.rover.vibration import ChassisVibration
+from terrain_env.sensors.noise import ChannelNoise
 from terrain_env.utils.checks import check_choice
 
 _XMLS = Path(__file__).parent / "xmls"
@@ -73,6 +74,9 @@ class RoverSpec:
     motor: MotorEffects = MotorEffects()
     # unresolved chassis and IMU-mount vibration (``vibration``); None: the rigid model alone
     vibration: ChassisVibration | None = None
+    # the IMU's own noise per channel, (channel, ChannelNoise) pairs over the data-sheet
+    # presets (``sensors.noise.NOISE_PRESETS``); a user's ``noise_overrides`` go over these
+    imu_noise: tuple[tuple[str, ChannelNoise], ...] = ()
 
     @property
     def effective_track(self) -> float:
