@@ -5,7 +5,8 @@ each end); per IMU axis at 100 Hz, the standard deviation after a 1 s moving ave
 median absolute sample-to-sample step (what the time-domain features' thresholds and counts
 read). Sim: the Husky standing on asphalt for 7 s (``--seed``), resampled to 100 Hz as
 ``sim2real`` does, with the sensor stream as the env gives it (noise, motor and chassis
-effects), with the IMU's white noise off, and with ``sensor_noise=False`` (the rigid
+effects; the Husky's IMU noise is ``model.HUSKY_IMU_NOISE``, fitted by ``calibrate-sim
+--rest``), with the IMU's white noise off, and with ``sensor_noise=False`` (the rigid
 simulation's own jitter: the motor and chassis terms go with the noise).
 
     python examples/standstill_noise.py PATH/TO/borealtc [--seed 20000]
@@ -37,8 +38,8 @@ def _row(name: str, sd: np.ndarray, step: np.ndarray) -> str:
 def main(argv: list[str] | None = None) -> None:
     from terrain_env.envs.rover import RoverEnv
     from terrain_env.experiments import calibrate as cal
+    from terrain_env.experiments.calibrate_rest import imu_noise_of
     from terrain_env.experiments.reproduce.common import single_material_layout
-    from terrain_env.sensors.noise import NOISE_PRESETS
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("root", help="BorealTC's folder (<root>/<CLASS>/imu_N.csv.gz, pro_N.csv.gz)")
@@ -62,8 +63,7 @@ def main(argv: list[str] | None = None) -> None:
     print("| --- |" + " --- |" * len(AXES))
     print(_row(f"real, median of {len(real)}", np.median([s for s, _ in real], axis=0),
                np.median([d for _, d in real], axis=0)))
-    quiet = {f"{k}_{a}": dataclasses.replace(NOISE_PRESETS[k], white_std=0.0)
-             for k in ("acc", "gyro") for a in "xyz"}
+    quiet = {a: dataclasses.replace(n, white_std=0.0) for a, n in imu_noise_of("husky").items()}
     cases = {"sim, as the env streams it": {},
              "sim, the IMU's white noise off": {"noise_overrides": quiet},
              "sim, sensor_noise=False": {"sensor_noise": False}}

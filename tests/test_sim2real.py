@@ -267,10 +267,18 @@ def test_the_standstill_table_reads_real_and_simulated_rest(run_example) -> None
     rows = [line for line in out.splitlines() if line.startswith("| real") or
             line.startswith("| sim")]
     assert len(rows) == 4 and "real stretches standing still" in out
-    for r in rows:  # six axes, each "std / median step", both positive
-        cells = [c.strip() for c in r.strip("| ").split("|")][1:]
-        assert len(cells) == 6
-        assert all(float(v) > 0 for c in cells for v in c.split(" / "))
+    table = {}
+    for r in rows:  # six axes, each "std / median step"
+        cells = [c.strip() for c in r.strip("| ").split("|")]
+        assert len(cells) == 7
+        table[cells[0]] = np.array([[float(v) for v in c.split(" / ")] for c in cells[1:]])
+        assert (table[cells[0]][:, 0] > 0).all() and (table[cells[0]][:, 1] >= 0).all()
+    real = next(v for k, v in table.items() if k.startswith("real"))
+    sim = table["sim, as the env streams it"]
+    # the Husky's IMU noise is fitted at rest: each axis's step within 1.5x of the real one
+    # (the standing sim without white noise does not step: its quantisation holds it still)
+    assert (real > 0).all() and (sim[:, 1] / real[:, 1] < 1.5).all() and (
+        sim[:, 1] / real[:, 1] > 1 / 1.5).all()
 
 
 def test_the_feature_table_of_a_real_trained_forest(made_up_root, run_example) -> None:

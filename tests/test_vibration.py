@@ -173,7 +173,7 @@ def test_the_calibration_moves_towards_a_made_up_target(fake_borealtc, tmp_path,
     root = fake_borealtc({"ICE": 2.0, "ASPHALT": 0.5}, runs=2, seconds=6.0)
     out = tmp_path / "vib"
     code, stdout, err = cli(["calibrate-sim", "--robot", "husky", "--root", str(root),
-                             "--vibration", "--trials", "40", "--seconds", "3", "--drives",
+                             "--vibration", "--trials", "80", "--seconds", "3", "--drives",
                              "1", "--out", str(out)])
     assert code == 0, err
     doc = json.loads((out / "materials.json").read_text())

@@ -18,7 +18,7 @@ import numpy as np
 
 from terrain_env.robots.rover.constants import MAX_SPEED, WHEEL_RADIUS
 from terrain_env.robots.rover.vibration import ChassisVibration
-from terrain_env.sensors.noise import ChannelNoise
+from terrain_env.sensors.noise import NOISE_PRESETS, ChannelNoise
 from terrain_env.utils.checks import check_choice
 
 _XMLS = Path(__file__).parent / "xmls"
@@ -109,10 +109,11 @@ ROVERS: dict[str, RoverSpec] = {
 #: * IMU: the BorealTC README and data-set notes give its rate (100 Hz in the recordings'
 #:   time stamps) but neither its part, placement nor ranges. The model uses Clearpath's
 #:   standard IMU mount (URDF ``imu_joint``: 0.19 m ahead of and 0.149 m above the bottom
-#:   plate's centre) and the rovers' IMU noise and ranges (+-16 g, +-2000 deg/s,
+#:   plate's centre) and the rovers' IMU ranges (+-16 g, +-2000 deg/s,
 #:   ``terrain_env.sensors.noise.NOISE_PRESETS``), which hold every BorealTC reading (at most
-#:   14.3 g and 1.3 rad/s). The stream runs at the physics rate, 400 Hz, as on every rover;
-#:   consumers of BorealTC-rate data resample it.
+#:   14.3 g and 1.3 rad/s), with its white noise fitted at rest (``HUSKY_IMU_NOISE``). The
+#:   stream runs at the physics rate, 400 Hz, as on every rover; consumers of BorealTC-rate
+#:   data resample it.
 #: * ``max_wheel_speed`` 9 rad/s: 1.0 m/s is 6.1 rad/s on a 0.1651 m wheel, plus room for the
 #:   lane assist's steering at top speed (the Jackal's margin, 1.5x). ``torque_scale`` 5:
 #:   mass x wheel radius relative to the Jackal (cruise torque scales so), so the motor
@@ -134,10 +135,24 @@ HUSKY_VIBRATION = ChassisVibration(
     mount_freq_xy_hz=4.330, mount_freq_z_hz=10.62, damping_ratio=0.7271, impact_ms2=12.0,
     ripple_ms2=1.305, ripple_per_nm=0.02127, ripple_order=38.74,
     axis_gain=(1.0, 1.065, 0.2240), rock_radius_m=(2.310, 1.840, 3.459))
+#: The Husky's IMU white noise per axis (``ChannelNoise.white_std`` per 400 Hz sample; the
+#: rest of each channel is the preset's): fitted to BorealTC's stretches standing still (both
+#: wheel speeds under 1 mm/s, the calibration half) on each axis's std after a 1 s moving
+#: average and median absolute step at 100 Hz (4 significant digits of ``terrain-env
+#: calibrate-sim --robot husky --rest --seconds 6``,
+#: docs/results/2026-12-25-husky-imu-at-rest.md).
+#: The accelerometers read 2.4-4.8x the ADXL345 data sheet's 0.06 m/s^2, the gyros 0.49-0.81x
+#: the ITG-3200's 0.38 deg/s: the recordings' IMU is not named, and its rest includes the
+#: powered robot's own hum.
+HUSKY_IMU_NOISE: tuple[tuple[str, ChannelNoise], ...] = tuple(
+    (f"{kind}_{axis}", dataclasses.replace(NOISE_PRESETS[kind], white_std=w))
+    for kind, axis, w in (("acc", "x", 0.2892), ("acc", "y", 0.2683), ("acc", "z", 0.1463),
+                          ("gyro", "x", 0.003226), ("gyro", "y", 0.003765),
+                          ("gyro", "z", 0.005376)))
 HUSKY = RoverSpec("husky", str(_XMLS / "rover_husky.xml"), 0.1651, 0.555, 1.0,
                   max_yaw_rate=2.0, track_factor=1.875, max_wheel_speed=9.0,
                   start_height=0.265, torque_scale=5.0, motor=MotorEffects(),
-                  vibration=HUSKY_VIBRATION,
+                  vibration=HUSKY_VIBRATION, imu_noise=HUSKY_IMU_NOISE,
                   ground_probe=tuple((dx, y) for dx in (-0.42, 0.0, 0.42)
                                      for y in (-0.335, 0.0, 0.335)))
 ROVERS["husky"] = HUSKY
