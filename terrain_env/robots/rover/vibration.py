@@ -63,8 +63,8 @@ RANGES: dict[str, tuple[float, float]] = {
 SPEED_ON = 0.05  # m/s: the drivetrain tone fades in over the first few cm/s (tanh(v / this))
 #: m/s: the lug impacts fade in as ``tanh((v / IMPACT_ON)^2)``. The square root alone has an
 #: infinite slope at 0: a Husky told to stand still, whose wheels creep and jitter at 2-8 mm/s
-#: in the contact solver, had 0.05-0.09 of its 1 m/s impact level, and its IMU at rest shook
-#: 1.5-2x as much as BorealTC's, whose wheels read under 1 mm/s there
+#: in the contact solver, had 0.04-0.09 of its 1 m/s impact level, and its accelerometers at
+#: rest stepped 1.5-1.8x as much as BorealTC's, whose wheels read under 1 mm/s there
 #: (``examples/standstill_noise.py``). A strike needs the tyre to roll onto a lug, and its
 #: energy goes with the speed squared: under 2 cm/s they fade (at 3 mm/s to 0.02), while at
 #: the slowest calibration drive (``calibrate.MIN_SPEED``, 0.05 m/s) the factor is 0.99999.
