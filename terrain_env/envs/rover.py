@@ -46,7 +46,7 @@ class RoverEnv(TerrainEnv):
     def __init__(
         self,
         layout: dict | str | TerrainLayout = "sarcevic2023",
-        robot: str = "jackal",
+        robot: str = rover.DEFAULT_ROVER,
         task: str = "traverse",
         action_mode: str = "velocity",
         frame_skip: int = 8,

@@ -247,15 +247,9 @@ def check_env_kwargs(robot: str, env_kwargs: Mapping[str, Any] | None) -> dict:
 def top_speed(robot: str, env_kwargs: Mapping[str, Any] | None = None) -> float | None:
     """The top speed (m/s) of the rover ``env_kwargs`` builds (its ``robot``, else the env's
     default); None for the quadruped, whose controllers command gaits."""
-    if robot != "rover":
-        return None
-    import inspect
+    from terrain_env.robots.rover import top_speed as spec_top_speed
 
-    from terrain_env.envs import RoverEnv
-    from terrain_env.robots.rover import get_rover
-
-    default = inspect.signature(RoverEnv.__init__).parameters["robot"].default
-    return float(get_rover((env_kwargs or {}).get("robot", default)).max_speed)
+    return spec_top_speed(robot, (env_kwargs or {}).get("robot") if robot == "rover" else None)
 
 
 def merge_env_kwargs(model: Mapping[str, Any] | None, user: Mapping[str, Any] | None,

@@ -11,8 +11,15 @@ from terrain_env.robots.rover.constants import (
     WHEEL_RADIUS,
     WHEELS,
 )
-from terrain_env.robots.rover.model import ROVERS, MotorEffects, RoverSpec, get_rover
+from terrain_env.robots.rover.model import (
+    DEFAULT_ROVER,
+    ROVERS,
+    MotorEffects,
+    RoverSpec,
+    get_rover,
+    top_speed,
+)
 
-__all__ = ["ACTION_MODES", "COMMAND_CHANNELS", "MAX_SPEED", "OBSERVATION", "ROVERS",
-           "STREAM_FIELDS", "STREAM_SENSORS", "WHEELS", "WHEEL_RADIUS", "MotorEffects", "RoverSpec",
-           "get_rover"]
+__all__ = ["ACTION_MODES", "COMMAND_CHANNELS", "DEFAULT_ROVER", "MAX_SPEED", "OBSERVATION",
+           "ROVERS", "STREAM_FIELDS", "STREAM_SENSORS", "WHEELS", "WHEEL_RADIUS", "MotorEffects",
+           "RoverSpec", "get_rover", "top_speed"]

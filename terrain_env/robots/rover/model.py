@@ -158,9 +158,21 @@ HUSKY = RoverSpec("husky", str(_XMLS / "rover_husky.xml"), 0.1651, 0.555, 1.0,
 ROVERS["husky"] = HUSKY
 
 
+DEFAULT_ROVER = "jackal"  # the rover env's ``robot`` default
+
+
 def get_rover(name: str) -> RoverSpec:
     check_choice("rover", name, sorted(ROVERS))  # also for unhashable names
     return ROVERS[name]
+
+
+def top_speed(robot: str, rover: str | None = None) -> float | None:
+    """The top speed (m/s) of env ``robot`` ("rover" with spec ``rover``, default
+    ``DEFAULT_ROVER``), the bound of the speeds its controllers command; None for the
+    quadruped, whose controllers command gaits."""
+    if robot != "rover":
+        return None
+    return float(get_rover(DEFAULT_ROVER if rover is None else rover).max_speed)
 
 
 @contextlib.contextmanager
