@@ -43,7 +43,7 @@ import numpy as np
 
 from terrain_env.experiments import calibrate as cal
 from terrain_env.sensors.noise import ChannelNoise, noise_for
-from terrain_env.utils.files import write_atomic, write_json
+from terrain_env.utils.files import write_results
 from terrain_env.utils.outputs import Output, check_outputs
 
 RATE_HZ = cal.RATE_HZ
@@ -241,10 +241,7 @@ def fit_rest(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
            "imu_noise_before": {a: dataclasses.asdict(start[a]) for a in AXES},
            "imu_noise": {a: dataclasses.asdict(fitted[a]) for a in AXES},
            "seconds_taken": round(time.perf_counter() - began, 1), "versions": _versions()}
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "rest.json", doc)
-    write_atomic(out / "rest.md", report(doc))
+    write_results(out, doc, "rest.json", report(doc), "rest.md")
     return doc
 
 

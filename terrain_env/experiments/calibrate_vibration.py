@@ -43,7 +43,7 @@ from terrain_env.experiments import calibrate as cal
 from terrain_env.robots.rover.model import robot_vibration
 from terrain_env.robots.rover.vibration import ChassisVibration, add_vibration
 from terrain_env.terrain.materials import get_material
-from terrain_env.utils.files import write_atomic, write_json
+from terrain_env.utils.files import write_results
 from terrain_env.utils.outputs import Output, check_outputs
 
 IMU_STATS = tuple(n for n in cal.statistic_names(False))
@@ -282,10 +282,7 @@ def fit_vibration(robot: str, root: str | os.PathLike, out: str | os.PathLike, *
            "classes": classes_doc,
            "materials": {m.name: cal.material_to_json(m) for m in fitted_mats.values()},
            "seconds_taken": round(time.perf_counter() - began, 1), "versions": _versions()}
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "materials.json", doc)
-    write_atomic(out / "vibration.md", report(doc))
+    write_results(out, doc, "materials.json", report(doc), "vibration.md")
     return doc
 
 

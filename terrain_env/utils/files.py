@@ -163,6 +163,17 @@ def write_json(path: str | os.PathLike, obj: Any, indent: int | None = 1) -> Non
     write_atomic(path, json.dumps(obj, indent=indent, default=json_default) + "\n")
 
 
+def write_results(out: str | os.PathLike, doc: Any, json_name: str,
+                  text: str, md_name: str) -> Path:
+    """A job's results into folder ``out`` (made if missing): ``doc`` as ``json_name`` and
+    its printed report ``text`` as ``md_name``, each atomically; returns the folder."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / json_name, doc)
+    write_atomic(out / md_name, text)
+    return out
+
+
 def save_figure(fig: Any, path: str | os.PathLike, dpi: int = 110) -> None:
     """``fig.savefig`` to ``path`` atomically; the format follows the suffix (PNG without)."""
     path = Path(path)
