@@ -12,7 +12,8 @@
 #     tuned scheduler with each real-trained classifier's belief (resampled from the 400 Hz
 #     stream to 100 Hz by the wrapper) and with the oracle, each tuned alike (16 trials x 2
 #     training seeds, the guard on 6 more), 20 paired episodes on report seeds 20000+.
-# About an hour on 2 cores. Run from the repository root with the venv on.
+# About 15 min on 2 cores. Run from the repository root with the venv on; results:
+# docs/results/2026-12-25-husky-real-belief.md.
 set -euo pipefail
 ROOT=${1:?usage: husky_real_belief.sh BOREALTC_ROOT [OUT]}
 OUT=${2:-runs/husky_real_belief}
