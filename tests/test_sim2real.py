@@ -159,6 +159,7 @@ def _fitted_materials(path: Path, robot: str = "husky", split: dict | None = Non
     ({"runs": 0}, "runs per speed must be"),
     ({"drives": "teleport"}, r"drives must be one of \[.lane., .replay.\]"),
     ({"variation": 4.0}, "variation must be"),
+    ({"min_speed": -0.1}, "min_speed must be"),
     ({"materials": "/no/such.json"}, "no such file"),
     ({"materials": "JACKAL"}, "fitted for the 'jackal'"),
     ({"materials": "OTHER_SPLIT"}, "its calibration split of ICE differs"),
@@ -286,3 +287,53 @@ def test_the_feature_table_of_a_real_trained_forest(made_up_root, run_example) -
     rows = [r for r in out.splitlines() if r.startswith("| ") and ":" in r.split(" | ")[0]]
     assert len(rows) == 3 and all(len(r.split(" | ")) == 4 for r in rows)
     assert "The model's calls on the simulated drives: ASPHALT:" in out
+
+
+def test_standing_windows_are_left_out_of_both_sides(made_up_root, tmp_path) -> None:
+    """``min_speed``: a real run that stands for its first half gives only its moving
+    windows; without wheel speeds that is an error naming them; a simulated drive's windows
+    are kept by its own wheel speed."""
+    from types import SimpleNamespace
+
+    T, W, H = 400, 170, 10
+    x = np.zeros((T, 8), np.float32)
+    x[200:, 6:8] = 0.3  # velL, velR: standing, then 0.3 m/s
+    data = SimpleNamespace(channels=("a", "b", "c", "d", "e", "f", "velL", "velR"),
+                           runs=[{"attrs": {"run_id": "ICE/imu_00"}, "sensors": x}])
+    split = {"ICE": {"calibration": ["ICE/imu_00"], "evaluation": []}}
+    X_all, _, _ = s2r.real_set(data, split, "calibration", list(range(6)), W, H)
+    X_moving, y, used = s2r.real_set(data, split, "calibration", list(range(6)), W, H, 0.05)
+    speeds = s2r.window_speeds(np.abs(x[:, 6] + x[:, 7]) / 2, W, H)
+    assert len(X_all) == 24 and len(X_moving) == int(np.sum(speeds >= 0.05)) == 18
+    assert list(y) == ["ICE"] * 18 and used == ["ICE/imu_00"]
+    assert s2r._standing_share(data, split, "calibration", W, H, 0.05) == \
+        {"ICE": 0.25}  # the 6 windows wholly or mostly standing
+    imu_only = SimpleNamespace(channels=data.channels[:6], runs=data.runs)
+    with pytest.raises(ValueError, match=r"min_speed=0.05 needs the wheel speeds velL, velR"):
+        s2r.real_set(imu_only, split, "calibration", list(range(6)), W, H, 0.05)
+    with pytest.raises(ValueError, match="no window of the calibration half's runs moves"):
+        s2r.real_set(data, split, "calibration", list(range(6)), W, H, 1.0)
+    doc = s2r.sim2real("husky", made_up_root, tmp_path / "out", methods="rf-tdf",
+                       classes=["ICE", "ASPHALT"], seconds=2.5, speeds=1, runs=1,
+                       min_speed=0.05, log=lambda s: None)
+    assert doc["settings"]["min_speed"] == 0.05
+    assert doc["real_windows_left_out"] == {"calibration": {"ASPHALT": 0.0, "ICE": 0.0},
+                                            "evaluation": {"ASPHALT": 0.0, "ICE": 0.0}}
+    assert "Only windows of a moving robot (mean wheel speed >= 0.05 m/s)" in \
+        (tmp_path / "out" / "sim2real.md").read_text()
+    # simulated: a drive that stops half-way keeps its moving windows, one that never
+    # moves is an error naming its class
+    plan = SimpleNamespace(mapping={"ICE": "ice", "ASPHALT": "asphalt"}, min_speed=0.05,
+                           classes=["ICE", "ASPHALT"])
+    jobs = [("husky", get_material(m), 0.3, 4.0, k, s2r.IMU, 6.5, None, 0.0)
+            for k, m in enumerate(("ice", "asphalt"))]
+    speed = np.r_[np.full(200, 0.3), np.zeros(200)].astype(np.float32)
+    res = [{"x": np.zeros((T, 6), np.float32), "speed": s, "termination": None}
+           for s in (speed, np.full(T, 0.3, np.float32))]
+    Xs, ys, log = s2r._sim_set(jobs, res, plan, W, H)
+    assert [d["windows"] for d in log] == [int(np.sum(s2r.window_speeds(speed, W, H) >= 0.05)),
+                                           24] and len(Xs) == len(ys) == sum(
+        d["windows"] for d in log)
+    res[0]["speed"] = np.zeros(T, np.float32)
+    with pytest.raises(ValueError, match=r"no simulated drive of \['ICE'\] .* moving at 0.05"):
+        s2r._sim_set(jobs, res, plan, W, H)

@@ -36,7 +36,11 @@ of driving becomes a cue). --runs-per-speed drives per speed or piece (default 2
 for replay). Training drives on train-block seeds (0..), test drives on
 report-block seeds (20000..). The simulated stream
 is resampled to the real rate (100 Hz); with --channels imu+motor the motor readings are held
-at the real motor rate, as the real logs hold them. Windows of 1.7 s every 0.1 s.
+at the real motor rate, as the real logs hold them. Windows of 1.7 s every 0.1 s; with
+--min-speed (default 0.05 m/s) only those whose mean wheel speed reaches it, real and
+simulated: a standing robot feels no ground, and BorealTC's ICE, SANDY_LOAM and SNOW runs
+stand for about half their windows while its ASPHALT and FLOORING runs barely stop, so kept,
+standing still is a cue for the class (--min-speed 0 keeps them).
 
 Writes DIR/sim2real.md, DIR/sim2real.csv and DIR/sim2real.json (accuracy, balanced accuracy,
 macro F1, recall per class, confusions), DIR/confusion_METHOD_DIRECTION.png (sim2real,
@@ -88,12 +92,21 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p.add_argument("--variation", type=float, default=None, metavar="S",
                    help="the drives' material_variation, run-to-run variability in [0, 3] "
                         "(default: the env's, 1.0; 0: none)")
+    p.add_argument("--min-speed", type=float, default=None, metavar="M/S",
+                   help="keep only windows (real and simulated) whose mean wheel speed is at "
+                        "least this (default 0.05: the robot moving; 0: every window)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     add_force(p)
 
 
 def _methods(value) -> list[str]:
     return value.split(",") if isinstance(value, str) else list(value)
+
+
+def _min_speed(args: argparse.Namespace) -> float:
+    from terrain_env.experiments.sim2real import MIN_WINDOW_SPEED
+
+    return MIN_WINDOW_SPEED if args.min_speed is None else args.min_speed
 
 
 def run(args: argparse.Namespace) -> Outcome:
@@ -109,7 +122,7 @@ def run(args: argparse.Namespace) -> Outcome:
     plan = check_sim2real(args.robot, args.dataset, args.root, methods, args.classes,
                           args.mapping, args.materials, args.channels, args.seconds,
                           args.speeds, args.runs_per_speed, args.workers, args.seed,
-                          args.variation, args.drives)
+                          args.variation, args.drives, _min_speed(args))
     check_paths(args, sim2real_paths(args.out, list(plan.methods)),
                 {"--root": args.root, "--materials": args.materials}, record_beside=args.out,
                 folder=True)
@@ -118,7 +131,8 @@ def run(args: argparse.Namespace) -> Outcome:
                    classes=args.classes, mapping=args.mapping, materials=args.materials,
                    channels=args.channels, seconds=args.seconds, speeds=args.speeds,
                    runs=args.runs_per_speed, workers=args.workers, seed=args.seed,
-                   variation=args.variation, drives=args.drives, force=args.force)
+                   variation=args.variation, drives=args.drives, min_speed=_min_speed(args),
+                   force=args.force)
     print((Path(args.out) / "sim2real.md").read_text())
     out = Path(args.out)
     n, m = len(doc["drives"]["train"]), len(doc["drives"]["test"])

@@ -74,6 +74,9 @@ DIRECTIONS = ("sim2real", "real2sim", "real2real", "sim2sim", "sim2cal")
 DRIVES = ("lane", "replay")
 MOTION_SMOOTH_S = 0.5  # moving average of the real gyro's yaw rate: turning, not vibration
 PLOTTED = ("sim2real", "real2sim")  # the transfers: a confusion-matrix PNG each
+#: m/s: the default ``min_speed``, calibrate-sim's threshold for a moving run
+MIN_WINDOW_SPEED = cal.MIN_SPEED
+MAX_WINDOW_SPEED = 5.0  # m/s: above any rover's top speed
 TRAIN_SEED0 = 0  # train block: the drives classifiers learn from
 TEST_SEED0 = 20_000  # report block: the drives real-trained classifiers are scored on
 MAX_SPEEDS = 64
@@ -100,6 +103,8 @@ class Plan:
     drives: str = "lane"
     #: drives per speed (lane) or per replayed piece of a real run
     runs: int = 2
+    #: m/s: windows (real and simulated) whose mean wheel speed is below it are left out
+    min_speed: float = 0.0
 
 
 def parse_methods(methods: str | Sequence[str] | Mapping[str, dict], channel_set: str
@@ -143,11 +148,12 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
                    materials: str | os.PathLike | None = None, channels: str = "imu",
                    seconds: float = 20.0, speeds: int = 4, runs: int | None = None,
                    workers: int = 1, seed: int = 0, variation: float | None = None,
-                   drives: str = "lane") -> Plan:
+                   drives: str = "lane", min_speed: float = MIN_WINDOW_SPEED) -> Plan:
     """Every input checked, each bad one a ValueError naming it (no data read, nothing run).
     ``variation``: the drives' ``material_variation`` (None: the env's default); ``drives``:
     one of :data:`DRIVES`; ``runs``: drives per speed or replayed piece (None: 2 lane, 1
-    replay)."""
+    replay); ``min_speed``: m/s, the windows kept (real and simulated) move at least this
+    fast on average (0: every window)."""
     from classifiers.borealtc import PAPER_WINDOW_S
     from terrain_env.envs.variation import DEFAULT_VARIATION, MAX_VARIATION
     from terrain_env.utils.checks import check_real
@@ -172,6 +178,7 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
     _whole("seed", seed, 0, MAX_SEED)
     variation = check_real("variation", DEFAULT_VARIATION if variation is None else variation,
                            0.0, hi=MAX_VARIATION)
+    min_speed = check_real("min_speed", min_speed, 0.0, hi=MAX_WINDOW_SPEED)
     if drives == "lane":  # a replay's count is known once the runs are read (_check_seeds)
         _check_seeds(len(names) * speeds * runs)
     fitted: dict[str, TerrainMaterial] = {}
@@ -191,7 +198,7 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
         vibration = load_vibration(path)
     return Plan(robot, root, names, table, plan_methods,
                 IMU + (MOTOR if channels == "imu+motor" else ()), path, fitted, vibration,
-                float(variation), drives, runs)
+                float(variation), drives, runs, float(min_speed))
 
 
 def default_runs(drives: str) -> int:
@@ -266,19 +273,58 @@ def cut_windows(x: np.ndarray, W: int, H: int) -> np.ndarray:
     return x[starts[:, None] + np.arange(W)[None]]
 
 
+def window_speeds(speed: np.ndarray, W: int, H: int) -> np.ndarray:
+    """The mean of a per-sample wheel speed ``[T]`` over each window of :func:`cut_windows`."""
+    c = np.concatenate([[0.0], np.cumsum(np.asarray(speed, np.float64))])
+    starts = np.arange(0, len(speed) - W + 1, H)
+    return (c[starts + W] - c[starts]) / W
+
+
 def real_set(data, split: Mapping[str, Mapping[str, list]], half: str,
-             cols: list[int], W: int, H: int) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Windows and labels of one half's runs (runs shorter than a window give none)."""
+             cols: list[int], W: int, H: int, min_speed: float = 0.0
+             ) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Windows and labels of one half's runs (runs shorter than a window give none).
+    ``min_speed > 0``: only the windows whose mean wheel speed ``|velL + velR| / 2`` reaches
+    it (the robot moving); a ValueError when the runs have no wheel speeds."""
     want = {rid: c for c, h in split.items() for rid in h[half]}
+    ch = list(data.channels)
+    if min_speed > 0 and not {"velL", "velR"} <= set(ch):
+        raise ValueError(f"min_speed={min_speed:g} needs the wheel speeds velL, velR; the runs "
+                         f"have {ch} (use min_speed=0 to keep every window)")
     X, y, used = [], [], []
     for r in data.runs:
         rid = r["attrs"]["run_id"]
         if rid in want and len(r["sensors"]) >= W:
-            w = cut_windows(np.asarray(r["sensors"], np.float32)[:, cols], W, H)
-            X.append(w)
-            y += [want[rid]] * len(w)
-            used.append(rid)
+            x = np.asarray(r["sensors"], np.float32)
+            w = cut_windows(x[:, cols], W, H)
+            if min_speed > 0:
+                v = np.abs(x[:, ch.index("velL")] + x[:, ch.index("velR")]) / 2
+                w = w[window_speeds(v, W, H) >= min_speed]
+            if len(w):
+                X.append(w)
+                y += [want[rid]] * len(w)
+                used.append(rid)
+    if not X:
+        raise ValueError(f"no window of the {half} half's runs moves at {min_speed:g} m/s or "
+                         f"more; lower min_speed")
     return np.concatenate(X), np.array(y), used
+
+
+def _standing_share(data, split: Mapping[str, Mapping[str, list]], half: str, W: int, H: int,
+                    min_speed: float) -> dict[str, float]:
+    """Per class, the share of one half's windows left out by ``min_speed`` (0 when none is)."""
+    if min_speed <= 0:
+        return {c: 0.0 for c in split}
+    ch = list(data.channels)
+    by_id = {r["attrs"]["run_id"]: r for r in data.runs}
+    out = {}
+    for c, h in split.items():
+        v = [window_speeds(np.abs(x[:, ch.index("velL")] + x[:, ch.index("velR")]) / 2, W, H)
+             for x in (np.asarray(by_id[rid]["sensors"], np.float64) for rid in h[half])
+             if len(x) >= W]
+        v = np.concatenate(v) if v else np.zeros(0)
+        out[c] = round(float(np.mean(v < min_speed)), 4) if len(v) else 0.0
+    return out
 
 
 # -- simulated drives ---------------------------------------------------------------------------
@@ -294,8 +340,9 @@ def _hold(x: np.ndarray, rate_hz: float, hold_hz: float) -> np.ndarray:
 
 def drive(job: tuple) -> dict:
     """One simulated drive as the real logs would hold it: ``{"x": [n, C] at RATE_HZ or None,
-    "termination": ...}``. Module-level for the executors; the material travels with the job
-    and is put in place here (so fitted materials reach worker processes)."""
+    "speed": its wheel speed [n] (unheld), "termination": ...}``. Module-level for the
+    executors; the material travels with the job and is put in place here (so fitted
+    materials reach worker processes)."""
     # how: a speed (m/s, a lane drive) or a real run's motion [n, 2] at cal.RATE_HZ (a replay)
     robot, material, how, seconds, seed, channels, motor_rate, vibration, variation = job
     from terrain_env.experiments.collect import record_replay
@@ -315,12 +362,14 @@ def drive(job: tuple) -> dict:
         except ValueError as e:
             return {"x": None, "termination": f"failed: {e}"}
     names = list(rec["_channels"])
-    x = cal.resample(rec["sensors"][:, [names.index(c) for c in channels]], rec["_rate"],
-                     cal.RATE_HZ)
+    picked = [names.index(c) for c in (*channels, "velL", "velR")]
+    y = cal.resample(rec["sensors"][:, picked], rec["_rate"], cal.RATE_HZ)
+    x, speed = y[:, :len(channels)], np.abs(y[:, -2] + y[:, -1]) / 2
     motor = [i for i, c in enumerate(channels) if c in MOTOR]
     if motor and len(x):
         x[:, motor] = _hold(x[:, motor], cal.RATE_HZ, motor_rate)
-    return {"x": x.astype(np.float32), "termination": rec["attrs"]["termination"]}
+    return {"x": x.astype(np.float32), "speed": speed.astype(np.float32),
+            "termination": rec["attrs"]["termination"]}
 
 
 def _jobs(plan: Plan, mats: Mapping[str, TerrainMaterial], speeds: Mapping[str, list[float]],
@@ -367,7 +416,8 @@ def replay_jobs(plan: Plan, mats: Mapping[str, TerrainMaterial], data, split, ha
 
 def _sim_set(jobs: list[tuple], results: list[dict], plan: Plan, W: int, H: int
              ) -> tuple[np.ndarray, np.ndarray, list[dict]]:
-    """Windows and labels of the drives, and one line per drive for the report."""
+    """Windows and labels of the drives (those moving at ``plan.min_speed`` or more), and one
+    line per drive for the report."""
     class_of = {m: c for c, m in plan.mapping.items()}
     X, y, log = [], [], []
     for job, res in zip(jobs, results, strict=True):
@@ -376,6 +426,10 @@ def _sim_set(jobs: list[tuple], results: list[dict], plan: Plan, W: int, H: int
         n = 0 if x is None or len(x) < W else len(x) - W + 1
         if n:
             w = cut_windows(x, W, H)
+            if plan.min_speed > 0:
+                w = w[window_speeds(res["speed"], W, H) >= plan.min_speed]
+            n = len(w)
+        if n:
             X.append(w)
             y += [cls] * len(w)
         speed = float(np.abs(job[2][:, 0]).mean()) if isinstance(job[2], np.ndarray) else job[2]
@@ -384,8 +438,9 @@ def _sim_set(jobs: list[tuple], results: list[dict], plan: Plan, W: int, H: int
                     "termination": res["termination"]})
     short = [c for c in plan.classes if c not in set(y)]
     if short:
-        raise ValueError(f"no simulated drive of {short} gave a full window; the drives "
-                         f"ended early: {[d['termination'] for d in log if d['class'] in short]}")
+        raise ValueError(f"no simulated drive of {short} gave a full window moving at "
+                         f"{plan.min_speed:g} m/s or more; the drives ended: "
+                         f"{[d['termination'] for d in log if d['class'] in short]}")
     return np.concatenate(X), np.array(y), log
 
 
@@ -437,12 +492,16 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
              materials: str | os.PathLike | None = None, channels: str = "imu",
              seconds: float = 20.0, speeds: int = 4, runs: int | None = None,
              workers: int = 1, seed: int = 0, variation: float | None = None,
-             drives: str = "lane",
+             drives: str = "lane", min_speed: float = MIN_WINDOW_SPEED,
              force: bool = False, log: Callable[[str], None] = print) -> dict:
     """Run both transfers; write ``out/sim2real.{md,csv,json}``, a confusion PNG per method and
     transfer and ``out/real_<method>.safetensors``. Returns the ``sim2real.json`` document.
     ``variation``: the simulated drives' ``material_variation`` (None: the env's default, the
-    realistic setting; 0: every drive on the catalogue's or the fitted materials as they are)."""
+    realistic setting; 0: every drive on the catalogue's or the fitted materials as they are).
+    ``min_speed``: only windows whose mean wheel speed reaches it, real and simulated: a robot
+    standing still feels no ground, and BorealTC's ICE, SANDY_LOAM and SNOW runs stand for
+    about half their windows while its ASPHALT and FLOORING runs barely stop, so with every
+    window standing still becomes a cue for the class."""
     import classifiers
     from classifiers import io as model_io
     from classifiers.borealtc import PAPER_HOP_S, PAPER_WINDOW_S
@@ -450,7 +509,7 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
     from terrain_env.wrappers.belief import attach_class_map
 
     plan = check_sim2real(robot, dataset, root, methods, classes, mapping, materials, channels,
-                          seconds, speeds, runs, workers, seed, variation, drives)
+                          seconds, speeds, runs, workers, seed, variation, drives, min_speed)
     check_outputs(sim2real_paths(out, list(plan.methods)),
                   {"--root": plan.root, "--materials": plan.materials}, force, "force=True")
     began = time.perf_counter()
@@ -459,8 +518,10 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
     rate = float(data.sample_rate_hz)
     W, H = int(round(PAPER_WINDOW_S * rate)), int(round(PAPER_HOP_S * rate))
     cols = [list(data.channels).index(c) for c in plan.channels]
-    X_cal, y_cal, cal_runs = real_set(data, split, "calibration", cols, W, H)
-    X_eval, y_eval, eval_runs = real_set(data, split, "evaluation", cols, W, H)
+    X_cal, y_cal, cal_runs = real_set(data, split, "calibration", cols, W, H, plan.min_speed)
+    X_eval, y_eval, eval_runs = real_set(data, split, "evaluation", cols, W, H, plan.min_speed)
+    standing = {half: _standing_share(data, split, half, W, H, plan.min_speed)
+                for half in ("calibration", "evaluation")}
     # fitted materials by name inside the block, the catalogue's outside it
     mats = {c: plan.fitted.get(plan.mapping[c], get_material(plan.mapping[c]))
             for c in plan.classes}
@@ -542,11 +603,13 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
            "settings": {"drives": plan.drives, "seconds": float(seconds), "speeds": speeds,
                         "runs_per_speed": plan.runs,
                         "seed": seed, "material_variation": plan.variation,
+                        "min_speed": plan.min_speed,
                         "train_seeds": [TRAIN_SEED0, TRAIN_SEED0 + len(train_jobs) - 1],
                         "test_seeds": [TEST_SEED0, TEST_SEED0 + len(test_jobs) - 1]},
            "methods": plan.methods,
            "split": {c: split[c] for c in names},
            "real_windows": {"calibration": int(len(y_cal)), "evaluation": int(len(y_eval))},
+           "real_windows_left_out": standing,
            "drive_speeds": class_speeds, "drives": {"train": train_log, "test": test_log},
            "skipped_runs": data.meta.get("skipped", []),
            "rows": rows, "seconds_taken": round(time.perf_counter() - began, 1),
@@ -585,6 +648,19 @@ def _drives_text(s: Mapping[str, Any]) -> str:
             f"to {s['speeds']} quantiles of the calibration half's wheel speeds")
 
 
+def _moving_text(doc: Mapping[str, Any]) -> str:
+    v = doc["settings"].get("min_speed", 0.0)
+    if not v:
+        return "Every window, the robot moving or not. "
+    left = doc.get("real_windows_left_out", {})
+    shares = ", ".join(f"{c} {100 * left['calibration'][c]:.0f} / "
+                       f"{100 * left['evaluation'][c]:.0f} %" for c in doc["classes"]
+                       if c in left.get("calibration", {}) and c in left.get("evaluation", {}))
+    return (f"Only windows of a moving robot (mean wheel speed >= {v:g} m/s), real and "
+            f"simulated" + (f"; real windows left out as standing, calibration / evaluation "
+                            f"half: {shares}" if shares else "") + ". ")
+
+
 def report(doc: Mapping[str, Any]) -> str:
     """``sim2real.md``: both transfers per method beside their references, then per class."""
     s = doc["settings"]
@@ -600,7 +676,7 @@ def report(doc: Mapping[str, Any]) -> str:
              f"{s['train_seeds'][1]}, test seeds {s['test_seeds'][0]}-{s['test_seeds'][1]}. "
              f"Real windows: {doc['real_windows']['calibration']} of the calibration half "
              f"(training), {doc['real_windows']['evaluation']} of the evaluation half (the only "
-             f"real test). Chance: {100 / k:.1f} % balanced.", "",
+             f"real test). {_moving_text(doc)}Chance: {100 / k:.1f} % balanced.", "",
              "Balanced accuracy % (accuracy %):", "",
              "| method | sim -> real | real -> sim | real -> real | sim -> sim | "
              "sim -> real calibration half |",
