@@ -4,8 +4,9 @@ and which part of the simulation makes it so.
 Three tables, all on 1.7 s windows every 0.1 s at 100 Hz (the BorealTC classifiers' input):
 
 1. **Levels.** Per BorealTC class and axis, the median over windows of ``ln(window std)``:
-   the calibration half's moving runs (the half calibrate-sim fits on) against simulated
-   drives of the class's material, 2 drives at each of 2 quantiles of those runs' wheel speeds.
+   the calibration half's windows of a moving robot (mean wheel speed >= 0.05 m/s, as
+   ``sim2real`` keeps them; the half calibrate-sim fits on) against simulated drives of the
+   class's material, 2 drives at each of 2 quantiles of its moving runs' wheel speeds.
 2. **Which statistic carries the transfer.** A logistic regression trained on the real
    windows' statistics of one kind (the per-axis means, ``ln std``, ``ln`` RMS of the first
    difference, or ``ln`` power in six log-spaced bands) labels the simulated windows: balanced
@@ -75,6 +76,7 @@ def main(argv: list[str] | None = None) -> None:
     from sklearn.preprocessing import StandardScaler
 
     from terrain_env.experiments import calibrate as cal
+    from terrain_env.experiments import sim2real as s2r
     from terrain_env.robots.rover.model import get_rover
     from terrain_env.terrain.materials import get_material
 
@@ -89,18 +91,15 @@ def main(argv: list[str] | None = None) -> None:
 
     data, split = cal.load_split(args.root, list(cal.DEFAULT_MAPPING))
     targets = cal.real_targets(data, split)
-    by_id = {r["attrs"]["run_id"]: r for r in data.runs}
     cols = [list(data.channels).index(a) for a in cal.IMU_AXES]
     rate = float(data.sample_rate_hz)
     top = get_rover("husky").max_speed
     vib = get_rover("husky").vibration
     classes = list(targets)
-    real_X, real_y, sim_X, sim_y = [], [], [], []
+    W, H = int(round(WINDOW_S * rate)), int(round(HOP_S * rate))
+    X, y, _ = s2r.real_set(data, split, "calibration", cols, W, H, s2r.MIN_WINDOW_SPEED)
+    real_X, real_y, sim_X, sim_y = [X], list(y), [], []
     for cls, t in targets.items():
-        for rid in t["moving"]:
-            w = windows(np.asarray(by_id[rid]["sensors"], np.float64)[:, cols], rate)
-            real_X.append(w)
-            real_y += [cls] * len(w)
         material = get_material(cal.DEFAULT_MAPPING[cls])
         k = 0
         for v in cal.drive_speeds(t["speeds"], 2, top):
