@@ -61,6 +61,26 @@ def test_a_faster_stream_is_resampled_to_the_real_rate() -> None:
         cal.statistics(_signal(100.0)[:, 1:], CHANNELS[1:], 100.0)
 
 
+def test_only_the_stretches_where_the_robot_drives_are_measured() -> None:
+    """A run that stands 3 s, drives 4 s, stands 2 s and drives 1 s: its statistics are those
+    of the 4 s drive (the 1 s one is too short); a run that never drives has none."""
+    rate = 100.0
+    x = _signal(rate, seconds=10.0)
+    speed = np.zeros(len(x))
+    speed[300:700] = 0.3
+    speed[900:] = 0.3
+    x[:, CHANNELS.index("velL")] = x[:, CHANNELS.index("velR")] = speed
+    x[speed == 0, CHANNELS.index("acc_x")] = 0.0  # standing: silent
+    parts = cal.moving_stretches(x, CHANNELS, rate)
+    assert len(parts) == 1 and abs(parts[0].start - 300) <= 50 and abs(parts[0].stop - 700) <= 50
+    s = cal.moving_statistics(x, CHANNELS, rate)
+    assert s == pytest.approx(cal.statistics(x[parts[0]], CHANNELS, rate), rel=1e-12)
+    # the 1 s average takes a little of the stops at the edges
+    assert s["wheel_speed"] == pytest.approx(0.3, rel=0.2) and s["var_acc_x"] > 1.0
+    x[:, CHANNELS.index("velL")] = x[:, CHANNELS.index("velR")] = 0.0
+    assert cal.moving_statistics(x, CHANNELS, rate) is None
+
+
 def test_distance_is_zero_for_equal_vectors_and_grows_with_the_ratio() -> None:
     real = {"var_acc_x": 5.0, "var_gyro_x": 1e-4, "band_acc_x_0_3": 1.3, "motor_current": 5.0}
     assert cal.distance(real, real) == 0.0

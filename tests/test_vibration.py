@@ -3,6 +3,7 @@ parameter checks, the calibration on made-up recordings, and the other robots un
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -89,6 +90,11 @@ def test_the_vibration_grows_with_speed_ground_and_torque() -> None:
     tone = ChassisVibration(impact_ms2=0.0, ripple_ms2=0.5, ripple_per_nm=0.2)
     assert level(torque=10.0, v=tone) > 2 * level(torque=1.0, v=tone)
     assert level(speed=0.0, v=tone) == 0.0  # a standing robot's drivetrain is quiet
+    # ripple_speed_exp p scales the tone by (v / 1 m/s)^p; p = 0 is the tone as it was
+    for speed in (0.3, 1.5):
+        grown = dataclasses.replace(tone, ripple_speed_exp=1.0)
+        assert level(speed=speed, v=grown) == pytest.approx(speed * level(speed=speed, v=tone),
+                                                            rel=1e-9)
 
 
 def test_wheels_creeping_at_rest_strike_no_lugs() -> None:

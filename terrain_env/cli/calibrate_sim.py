@@ -36,8 +36,10 @@ With --vibration, the robot's chassis vibration model (IMU-mount resonance and d
 drivetrain tone, rocking lever arms) and each class material's impact_excitation are fitted
 instead, by CMA-ES on drives recorded once without the model (the model only post-processes
 the IMU columns), and checked on drives simulated with it; --trials counts trials in all
-(0: measure the prior only). Writes DIR/materials.json (with a "vibration" entry that
-sim2real --materials reads) and DIR/vibration.md (per-axis tables before and after).
+(0: measure the start only). The search starts from the priors, or with --start current
+from the robot's present model and the materials' present impact fields. Writes
+DIR/materials.json (with a "vibration" entry that sim2real --materials reads) and
+DIR/vibration.md (per-axis tables before and after).
 
 With --rest, the robot's IMU white noise is fitted per axis instead, on the real runs'
 stretches standing still (both wheel speeds under 1 mm/s for 3 s or more; calibration half,
@@ -81,6 +83,9 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p.add_argument("--vibration", action="store_true",
                    help="fit the robot's chassis vibration model and the materials' "
                         "impact_excitation (trials in all; 0: measure only)")
+    p.add_argument("--start", choices=("prior", "current"), default="prior",
+                   help="--vibration: start the search from the priors or from the robot's "
+                        "present model and the materials' present impact fields")
     p.add_argument("--rest", action="store_true",
                    help="fit the robot's per-axis IMU white noise to the real runs' stretches "
                         "standing still (--trials iterations, default 8; 0: measure only)")
@@ -132,7 +137,7 @@ def _run_vibration(args: argparse.Namespace) -> Outcome:
                         classes=args.classes, mapping=args.mapping,
                         trials=600 if args.trials is None else args.trials,
                         seconds=args.seconds, drives=args.drives, workers=args.workers,
-                        seed=args.seed, force=args.force)
+                        seed=args.seed, start=args.start, force=args.force)
     for cls, r in doc["classes"].items():
         print(f"{cls:<11} {r['material']:<11} impact {r['impact_excitation']:<6.3g} "
               f"{r['impact_bandwidth_hz']:<5.3g} Hz, distance "

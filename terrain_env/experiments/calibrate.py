@@ -350,17 +350,50 @@ def parse_mapping(text: str | Mapping[str, str] | None) -> dict[str, str]:
     return out
 
 
+def moving_stretches(x: np.ndarray, channels: Sequence[str], rate_hz: float,
+                     min_speed: float = MIN_SPEED, min_s: float = 2.0) -> list[slice]:
+    """The stretches of a run ``x [n, channels]`` of at least ``min_s`` seconds where its
+    wheel speed ``|velL + velR| / 2``, averaged over :data:`MOVING_AVERAGE_S`, reaches
+    ``min_speed``: where the robot drives. A standing robot feels no ground, and BorealTC's
+    runs stand for a fifth to a half of their time."""
+    from scipy.ndimage import uniform_filter1d
+
+    ch = list(channels)
+    v = np.abs(np.asarray(x, np.float64)[:, ch.index("velL")]
+               + np.asarray(x, np.float64)[:, ch.index("velR")]) / 2
+    v = uniform_filter1d(v, max(1, int(round(MOVING_AVERAGE_S * rate_hz))), mode="nearest")
+    edges = np.flatnonzero(np.diff(np.r_[0, (v >= min_speed).astype(np.int8), 0]))
+    n = int(round(min_s * rate_hz))
+    return [slice(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)
+            if b - a >= n]
+
+
+def moving_statistics(x: np.ndarray, channels: Sequence[str], rate_hz: float,
+                      min_speed: float = MIN_SPEED) -> dict[str, float] | None:
+    """:func:`statistics` over a run's :func:`moving_stretches`, each weighted by its length
+    (powers, speeds and currents average so); None when the run never drives 2 s."""
+    parts = [(p.stop - p.start, statistics(np.asarray(x)[p], channels, rate_hz))
+             for p in moving_stretches(x, channels, rate_hz, min_speed)]
+    if not parts:
+        return None
+    total = sum(n for n, _ in parts)
+    return {k: float(sum(n * s[k] for n, s in parts) / total) for k in parts[0][1]}
+
+
 def real_targets(dataset, split: Mapping[str, Mapping[str, list]]) -> dict[str, dict]:
-    """Per class: each calibration run's statistics (None: under 2 s), the ids of those that
+    """Per class: each calibration run's statistics (None: under 2 s; with wheel speeds, over
+    its :func:`moving_stretches` only, None when it never drives 2 s), the ids of those that
     move, and the median of each statistic over them."""
     by_id = {r["attrs"]["run_id"]: r for r in dataset.runs}
+    with_speed = {"velL", "velR"} <= set(dataset.channels)
     out = {}
     for cls, halves in split.items():
         runs: dict[str, dict | None] = {}
         for rid in halves["calibration"]:
+            x = by_id[rid]["sensors"]
             try:
-                runs[rid] = statistics(by_id[rid]["sensors"], dataset.channels,
-                                       dataset.sample_rate_hz)
+                runs[rid] = moving_statistics(x, dataset.channels, dataset.sample_rate_hz) \
+                    if with_speed else statistics(x, dataset.channels, dataset.sample_rate_hz)
             except ValueError:  # shorter than the statistics need: not used
                 runs[rid] = None
         moving = [rid for rid, s in runs.items()

@@ -52,17 +52,27 @@ MAX_TRIALS = 20_000
 
 @dataclasses.dataclass(frozen=True)
 class Bound:
-    """One fitted value: its name, prior (start) and log-scale bounds."""
+    """One fitted value: its name, start, bounds and whether it is searched in log scale."""
 
     name: str
     start: float
     low: float
     high: float
+    log: bool = True
 
 
-def vibration_space(classes: Sequence[str]) -> tuple[Bound, ...]:
-    """The fitted values: robot parameters around the priors, one impact factor per class."""
-    p = ChassisVibration()
+#: where the search starts: the priors (``ChassisVibration()``, every material at 1 and 30 Hz)
+#: or the robot's present model and the materials' present impact fields
+STARTS = ("prior", "current")
+
+
+def vibration_space(classes: Sequence[str], start: ChassisVibration | None = None,
+                    grounds: Mapping[str, tuple[float, float]] | None = None
+                    ) -> tuple[Bound, ...]:
+    """The fitted values: robot parameters from ``start`` (default: the priors), one impact
+    factor and bandwidth per class (``grounds``; default 1 and 30 Hz)."""
+    p = ChassisVibration() if start is None else start
+    g = grounds or {}
     return (
         Bound("mount_freq_xy_hz", p.mount_freq_xy_hz, 4.0, 45.0),
         Bound("mount_freq_z_hz", p.mount_freq_z_hz, 4.0, 45.0),
@@ -70,26 +80,29 @@ def vibration_space(classes: Sequence[str]) -> tuple[Bound, ...]:
         Bound("ripple_ms2", p.ripple_ms2, 0.01, 10.0),
         Bound("ripple_per_nm", p.ripple_per_nm, 0.001, 1.0),
         Bound("ripple_order", p.ripple_order, 4.0, 90.0),
+        Bound("ripple_speed_exp", p.ripple_speed_exp, 0.0, 2.0, log=False),
         Bound("axis_gain_y", p.axis_gain[1], 0.2, 5.0),
         Bound("axis_gain_z", p.axis_gain[2], 0.1, 5.0),
         Bound("rock_radius_roll_m", p.rock_radius_m[0], 0.05, 5.0),
         Bound("rock_radius_pitch_m", p.rock_radius_m[1], 0.05, 5.0),
         Bound("rock_radius_yaw_m", p.rock_radius_m[2], 0.05, 5.0),
-        *(Bound(f"impact_{c}", 1.0, 0.02, 20.0) for c in classes),
-        *(Bound(f"bandwidth_{c}", 30.0, 3.0, 150.0) for c in classes),
+        *(Bound(f"impact_{c}", g.get(c, (1.0, 30.0))[0], 0.02, 20.0) for c in classes),
+        *(Bound(f"bandwidth_{c}", g.get(c, (1.0, 30.0))[1], 3.0, 150.0) for c in classes),
     )
 
 
-def split_values(values: Mapping[str, float], classes: Sequence[str]
+def split_values(values: Mapping[str, float], classes: Sequence[str],
+                 base: ChassisVibration | None = None
                  ) -> tuple[ChassisVibration, dict[str, tuple[float, float]]]:
-    """A trial's values as the robot's model and ``{class: (impact_excitation,
-    impact_bandwidth_hz)}``."""
-    p = ChassisVibration()
+    """A trial's values as the robot's model (``base``, default the priors, with the fitted
+    fields replaced) and ``{class: (impact_excitation, impact_bandwidth_hz)}``."""
+    p = ChassisVibration() if base is None else base
     v = dict(values)
     vib = dataclasses.replace(
         p, mount_freq_xy_hz=v["mount_freq_xy_hz"], mount_freq_z_hz=v["mount_freq_z_hz"],
         damping_ratio=v["damping_ratio"], ripple_ms2=v["ripple_ms2"],
         ripple_per_nm=v["ripple_per_nm"], ripple_order=v["ripple_order"],
+        ripple_speed_exp=v.get("ripple_speed_exp", p.ripple_speed_exp),
         axis_gain=(p.axis_gain[0], v["axis_gain_y"], v["axis_gain_z"]),
         rock_radius_m=(v["rock_radius_roll_m"], v["rock_radius_pitch_m"],
                        v["rock_radius_yaw_m"]))
@@ -153,11 +166,11 @@ def fit_vibration(robot: str, root: str | os.PathLike, out: str | os.PathLike, *
                   dataset: str = "borealtc", classes: Sequence[str] | None = None,
                   mapping: str | Mapping[str, str] | None = None, trials: int = 600,
                   seconds: float = 8.0, drives: int = 4, workers: int = 1, seed: int = 0,
-                  force: bool = False, progress: bool = True,
+                  start: str = "prior", force: bool = False, progress: bool = True,
                   log: Callable[[str], None] = print) -> dict:
     """Fit the model and the impact factors; write ``out/materials.json`` and
-    ``out/vibration.md``. ``trials=0`` measures only (the prior model is reported as the
-    fit). Returns the ``materials.json`` document."""
+    ``out/vibration.md``. ``trials=0`` measures only (the start is reported as the fit).
+    ``start``: one of :data:`STARTS`. Returns the ``materials.json`` document."""
     import optuna
 
     from terrain_env.experiments.executor import make_executor
@@ -166,6 +179,8 @@ def fit_vibration(robot: str, root: str | os.PathLike, out: str | os.PathLike, *
 
     if isinstance(trials, bool) or not isinstance(trials, int) or not 0 <= trials <= MAX_TRIALS:
         raise ValueError(f"trials must be a whole number in [0, {MAX_TRIALS}], got {trials!r}")
+    if start not in STARTS:
+        raise ValueError(f"start must be one of {list(STARTS)}, got {start!r}")
     plan = cal.check_calibration(robot, dataset, root, classes, mapping, max(trials, 1),
                                  seconds, drives, workers, seed, "cmaes")
     spec = get_rover(robot)
@@ -201,10 +216,13 @@ def fit_vibration(robot: str, root: str | os.PathLike, out: str | os.PathLike, *
     log(f"recorded {len(search_jobs)} clean drives of {seconds:g} s in "
         f"{time.perf_counter() - t0:.0f} s")
     radius = float(spec.wheel_radius)
-    space = vibration_space(plan.classes)
+    base = spec.vibration if start == "current" else None
+    grounds = {c: (m.impact_excitation, m.impact_bandwidth_hz) for c, m in mats.items()} \
+        if start == "current" else None
+    space = vibration_space(plan.classes, base, grounds)
 
     def objective(values: Mapping[str, float]) -> tuple[float, dict]:
-        vib, impact = split_values(values, plan.classes)
+        vib, impact = split_values(values, plan.classes, base)
         sims = {c: class_statistics(clean[c], vib, impact[c], radius) for c in plan.classes}
         return float(np.mean([cal.distance(sims[c], real[c]) for c in plan.classes])), sims
 
@@ -222,7 +240,7 @@ def fit_vibration(robot: str, root: str | os.PathLike, out: str | os.PathLike, *
         t1 = time.perf_counter()
         for n in range(trials):
             trial = study.ask()
-            values = {b.name: trial.suggest_float(b.name, b.low, b.high, log=True)
+            values = {b.name: trial.suggest_float(b.name, b.low, b.high, log=b.log)
                       for b in space}
             score = objective(values)[0]
             study.tell(trial, score)
@@ -231,7 +249,7 @@ def fit_vibration(robot: str, root: str | os.PathLike, out: str | os.PathLike, *
                     f"({time.perf_counter() - t1:.0f} s)")
         if study.best_value < best_score:
             best_values, best_score = dict(study.best_params), float(study.best_value)
-    vib, impact = split_values(best_values, plan.classes)
+    vib, impact = split_values(best_values, plan.classes, base)
     _, sims_after = objective(best_values)
     sims_before = {c: class_statistics(clean[c], None, (1.0, 30.0), radius)
                    for c in plan.classes}
@@ -268,7 +286,8 @@ def fit_vibration(robot: str, root: str | os.PathLike, out: str | os.PathLike, *
     doc = {"format": cal.FORMAT, "fit": "vibration", "robot": robot, "dataset": dataset,
            "root": str(plan.root), "mapping": plan.mapping,
            "settings": {"trials": trials, "seconds": float(seconds), "drives": drives,
-                        "seed": seed, "sampler": "cmaes", "drive_seeds": cal.DRIVE_SEED0,
+                        "seed": seed, "sampler": "cmaes", "start": start,
+                        "drive_seeds": cal.DRIVE_SEED0,
                         "check_seeds": cal.CHECK_SEED0, "rate_hz": cal.RATE_HZ,
                         "min_speed": cal.MIN_SPEED},
            "split": {"rule": "calibrate-sim's (calibrate.calibration_split)",

@@ -9,7 +9,8 @@ to the clean IMU columns of each stream block, before the sensor noise:
 * **Excitation** (a base acceleration ``u`` of the mount, per axis ``k``, m/s^2)::
 
       u_k = axis_gain_k * (impact_ms2 * e * sqrt(v / 1 m/s) * tanh((v / 0.02)^2) * LP_b(n_k)(t)
-                           + (ripple_ms2 + ripple_per_nm * |tau|) * tanh(v / 0.05) * r(t))
+                           + (ripple_ms2 + ripple_per_nm * |tau|) * (v / 1 m/s)^p
+                             * tanh(v / 0.05) * r(t))
 
   ``v`` is the mean wheel rim speed (m/s), ``|tau|`` the mean wheel torque magnitude (N m),
   ``e`` the ground's ``impact_excitation`` (a material field; the mean over the four wheels'
@@ -21,7 +22,7 @@ to the clean IMU columns of each stream block, before the sensor noise:
   brittle ground is short and wide-band, on soft ground long and dull) and ``r`` the
   drivetrain tone: unit-rms sines at ``ripple_order`` cycles per wheel revolution of each
   wheel's angle, so its pitch follows the wheel speed and its amplitude the transmitted
-  torque (gear-mesh force).
+  torque (gear-mesh force) and, with ``ripple_speed_exp`` ``p`` > 0, the speed.
 * **Mount**: per axis a base-excited spring-damper (natural frequency ``mount_freq_xy_hz``
   for x and y, ``mount_freq_z_hz`` for z, damping ratio ``damping_ratio``), integrated exactly
   for a held input (matrix exponential, once per build). The IMU reads the mount's absolute
@@ -57,6 +58,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "ripple_ms2": (0.0, 200.0),
     "ripple_per_nm": (0.0, 50.0),
     "ripple_order": (0.5, 200.0),
+    "ripple_speed_exp": (0.0, 3.0),
     "axis_gain": (0.0, 10.0),
     "rock_radius_m": (0.02, 1000.0),
 }
@@ -98,6 +100,10 @@ class ChassisVibration:
     ripple_per_nm: float = 0.05
     #: tone cycles per wheel revolution. Prior: 18, the rovers' gear-mesh order
     ripple_order: float = 18.0
+    #: the tone's growth with speed: its level is scaled by ``(v / 1 m/s) ** this``. Prior 0
+    #: (a level set by the load alone); a gear-mesh force grows with the mesh speed, and the
+    #: real Husky shakes more on smooth ice at 0.35 m/s than on flooring at 0.19 m/s
+    ripple_speed_exp: float = 0.0
     #: excitation share per axis (x fore-aft: lug impacts, y lateral: scrub, z vertical).
     #: Prior (1, 1, 0.5): BorealTC's horizontal axes shake about twice the vertical one
     axis_gain: tuple[float, float, float] = (1.0, 1.0, 0.5)
@@ -185,7 +191,8 @@ class VibrationState:
         v = self.vib
         vibrate(src, wpos0, wvel0, trq0, ids, impact_table, self.dt, self.radius, self.seed,
                 self.count, self.A, self.B, self.C, self.state, self.gain, v.impact_ms2,
-                v.ripple_ms2, v.ripple_per_nm, v.ripple_order, self.phase, self.inv_rock,
+                v.ripple_ms2, v.ripple_per_nm, v.ripple_order, v.ripple_speed_exp, self.phase,
+                self.inv_rock,
                 SPEED_ON, IMPACT_ON, block, acc0, gyro0)
         self.count += src.shape[0]
         zd_x, zd_y = self.state[0, 1], self.state[1, 1]
@@ -220,8 +227,8 @@ def hashed_normal(seed, index, axis):
 
 @njit(cache=True)
 def vibrate(src, wpos0, wvel0, trq0, ids, impact_table, dt, radius, seed, count, A, B, C, state,
-            gain, impact_ms2, ripple_ms2, ripple_per_nm, order, phase, inv_rock, speed_on,
-            impact_on, block, acc0, gyro0):
+            gain, impact_ms2, ripple_ms2, ripple_per_nm, order, speed_exp, phase, inv_rock,
+            speed_on, impact_on, block, acc0, gyro0):
     """The model of the module docstring over one block (``state`` updated in place)."""
     e, b, n = 0.0, 0.0, 0
     for w in range(4):
@@ -239,7 +246,9 @@ def vibrate(src, wpos0, wvel0, trq0, ids, impact_table, dt, radius, seed, count,
             tone += math.sin(order * src[i, wpos0 + w] + phase[w])
         v *= radius / 4.0
         tq /= 4.0
-        tone *= (ripple_ms2 + ripple_per_nm * tq) * math.tanh(v / speed_on) / math.sqrt(2.0)
+        growth = 1.0 if speed_exp == 0.0 else (v ** speed_exp if v > 0.0 else 0.0)
+        tone *= (ripple_ms2 + ripple_per_nm * tq) * growth * math.tanh(v / speed_on) \
+            / math.sqrt(2.0)
         impact = impact_ms2 * e * math.sqrt(v) * math.tanh((v / impact_on) ** 2)
         for k in range(3):
             kick = hashed_normal(seed, count + i, k) - hashed_normal(seed, count + i - 1, k)
