@@ -197,3 +197,21 @@ def test_the_calibration_moves_towards_a_made_up_target(fake_borealtc, tmp_path,
     code, _, err = cli(["calibrate-sim", "--robot", "jackal", "--root", str(root),
                         "--vibration", "--trials", "0", "--out", str(tmp_path / "j")])
     assert code == 2 and "has no chassis vibration model" in err
+
+
+def test_a_search_can_start_from_the_present_model(fake_borealtc, tmp_path) -> None:
+    """``start="current"`` with no trial reports the robot's present model and the materials'
+    present impact fields as the fit; an unknown start is refused before any drive."""
+    root = fake_borealtc({"ICE": 2.0, "ASPHALT": 0.5}, runs=2, seconds=6.0)
+    doc = cv.fit_vibration("husky", root, tmp_path / "cur", trials=0, seconds=3.0, drives=1,
+                           start="current", progress=False, log=lambda s: None)
+    assert doc["vibration"] == get_rover("husky").vibration.to_dict()
+    assert doc["settings"]["start"] == "current"
+    for cls, name in (("ICE", "ice"), ("ASPHALT", "asphalt")):
+        m = get_material(name)
+        assert doc["classes"][cls]["impact_excitation"] == pytest.approx(m.impact_excitation,
+                                                                         abs=1e-4)
+    space = {b.name: b for b in cv.vibration_space(["ICE"])}
+    assert space["ripple_speed_exp"].start == 0.0 and not space["ripple_speed_exp"].log
+    with pytest.raises(ValueError, match=r"start must be one of \['prior', 'current'\]"):
+        cv.fit_vibration("husky", root, tmp_path / "bad", trials=0, start="middle")
