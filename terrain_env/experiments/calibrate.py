@@ -350,6 +350,14 @@ def parse_mapping(text: str | Mapping[str, str] | None) -> dict[str, str]:
     return out
 
 
+def wheel_speed(x: np.ndarray, channels: Sequence[str]) -> np.ndarray:
+    """Per sample, ``|velL + velR| / 2`` of a stream ``x [n, channels]`` (m/s): the forward
+    speed its wheels drive at."""
+    ch = list(channels)
+    x = np.asarray(x, np.float64)
+    return np.abs(x[:, ch.index("velL")] + x[:, ch.index("velR")]) / 2
+
+
 def moving_stretches(x: np.ndarray, channels: Sequence[str], rate_hz: float,
                      min_speed: float = MIN_SPEED, min_s: float = 2.0) -> list[slice]:
     """The stretches of a run ``x [n, channels]`` of at least ``min_s`` seconds where its
@@ -358,10 +366,8 @@ def moving_stretches(x: np.ndarray, channels: Sequence[str], rate_hz: float,
     runs stand for a fifth to a half of their time."""
     from scipy.ndimage import uniform_filter1d
 
-    ch = list(channels)
-    v = np.abs(np.asarray(x, np.float64)[:, ch.index("velL")]
-               + np.asarray(x, np.float64)[:, ch.index("velR")]) / 2
-    v = uniform_filter1d(v, max(1, int(round(MOVING_AVERAGE_S * rate_hz))), mode="nearest")
+    v = uniform_filter1d(wheel_speed(x, channels), max(1, int(round(MOVING_AVERAGE_S * rate_hz))),
+                         mode="nearest")
     edges = np.flatnonzero(np.diff(np.r_[0, (v >= min_speed).astype(np.int8), 0]))
     n = int(round(min_s * rate_hz))
     return [slice(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)

@@ -230,9 +230,7 @@ def sim2real_paths(out: str | os.PathLike, methods: Sequence[str]) -> list[Outpu
 # -- real data ----------------------------------------------------------------------------------
 def _wheel_speed(x: np.ndarray, channels: Sequence[str]) -> float:
     """Mean ``|velL + velR| / 2``: the speed a straight drive would be commanded."""
-    ch = list(channels)
-    vel = x[:, [ch.index("velL"), ch.index("velR")]]
-    return float(np.abs(vel.mean(axis=1)).mean())
+    return float(cal.wheel_speed(x, channels).mean())
 
 
 def load_real(plan: Plan) -> tuple:
@@ -298,8 +296,7 @@ def real_set(data, split: Mapping[str, Mapping[str, list]], half: str,
             x = np.asarray(r["sensors"], np.float32)
             w = cut_windows(x[:, cols], W, H)
             if min_speed > 0:
-                v = np.abs(x[:, ch.index("velL")] + x[:, ch.index("velR")]) / 2
-                w = w[window_speeds(v, W, H) >= min_speed]
+                w = w[window_speeds(cal.wheel_speed(x, ch), W, H) >= min_speed]
             if len(w):
                 X.append(w)
                 y += [want[rid]] * len(w)
@@ -315,13 +312,11 @@ def _standing_share(data, split: Mapping[str, Mapping[str, list]], half: str, W:
     """Per class, the share of one half's windows left out by ``min_speed`` (0 when none is)."""
     if min_speed <= 0:
         return {c: 0.0 for c in split}
-    ch = list(data.channels)
     by_id = {r["attrs"]["run_id"]: r for r in data.runs}
     out = {}
     for c, h in split.items():
-        v = [window_speeds(np.abs(x[:, ch.index("velL")] + x[:, ch.index("velR")]) / 2, W, H)
-             for x in (np.asarray(by_id[rid]["sensors"], np.float64) for rid in h[half])
-             if len(x) >= W]
+        v = [window_speeds(cal.wheel_speed(x, data.channels), W, H)
+             for x in (by_id[rid]["sensors"] for rid in h[half]) if len(x) >= W]
         v = np.concatenate(v) if v else np.zeros(0)
         out[c] = round(float(np.mean(v < min_speed)), 4) if len(v) else 0.0
     return out
