@@ -160,6 +160,7 @@ def _fitted_materials(path: Path, robot: str = "husky", split: dict | None = Non
     ({"drives": "teleport"}, r"drives must be one of \[.lane., .replay.\]"),
     ({"variation": 4.0}, "variation must be"),
     ({"min_speed": -0.1}, "min_speed must be"),
+    ({"train_seed0": 9999}, r"training drive seeds 9999..10000 leave the train block"),
     ({"materials": "/no/such.json"}, "no such file"),
     ({"materials": "JACKAL"}, "fitted for the 'jackal'"),
     ({"materials": "OTHER_SPLIT"}, "its calibration split of ICE differs"),
@@ -337,3 +338,20 @@ def test_standing_windows_are_left_out_of_both_sides(made_up_root, tmp_path) -> 
     res[0]["speed"] = np.zeros(T, np.float32)
     with pytest.raises(ValueError, match=r"no simulated drive of \['ICE'\] .* moving at 0.05"):
         s2r._sim_set(jobs, res, plan, W, H)
+
+
+def test_another_set_of_training_drives(made_up_root, tmp_path, monkeypatch) -> None:
+    """``train_seed0`` moves the training drives within the train block; the test drives stay
+    on the report block."""
+    job = _first_drive(made_up_root, tmp_path, monkeypatch, None, train_seed0=1000)
+    assert job[4] == 1000
+    assert _first_drive(made_up_root, tmp_path / "b", monkeypatch, None)[4] == 0
+
+
+def test_the_drive_seed_through_the_command_line(made_up_root, tmp_path, cli) -> None:
+    code, _, err = cli(["sim2real", "--robot", "husky", "--root", str(made_up_root),
+                        "--methods", "rf-tdf", "--seconds", "2.5", "--speeds", "1",
+                        "--runs-per-speed", "1", "--drive-seed", "9999",
+                        "--out", str(tmp_path / "o")])
+    assert code == 2 and "training drive seeds 9999..10000 leave the train block" in err
+    assert not (tmp_path / "o" / "sim2real.md").exists()

@@ -92,6 +92,9 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p.add_argument("--variation", type=float, default=None, metavar="S",
                    help="the drives' material_variation, run-to-run variability in [0, 3] "
                         "(default: the env's, 1.0; 0: none)")
+    p.add_argument("--drive-seed", type=seed_int, default=0, metavar="N",
+                   help="the first training drive's seed, in the train block 0-9999 (another "
+                        "set of simulated training drives; the test drives stay on 20000..)")
     p.add_argument("--min-speed", type=float, default=None, metavar="M/S",
                    help="keep only windows (real and simulated) whose mean wheel speed is at "
                         "least this (default 0.05: the robot moving; 0: every window)")
@@ -112,7 +115,6 @@ def _min_speed(args: argparse.Namespace) -> float:
 def run(args: argparse.Namespace) -> Outcome:
     from terrain_env.experiments.sim2real import (
         TEST_SEED0,
-        TRAIN_SEED0,
         check_sim2real,
         sim2real,
         sim2real_paths,
@@ -122,7 +124,7 @@ def run(args: argparse.Namespace) -> Outcome:
     plan = check_sim2real(args.robot, args.dataset, args.root, methods, args.classes,
                           args.mapping, args.materials, args.channels, args.seconds,
                           args.speeds, args.runs_per_speed, args.workers, args.seed,
-                          args.variation, args.drives, _min_speed(args))
+                          args.variation, args.drives, _min_speed(args), args.drive_seed)
     check_paths(args, sim2real_paths(args.out, list(plan.methods)),
                 {"--root": args.root, "--materials": args.materials}, record_beside=args.out,
                 folder=True)
@@ -132,10 +134,11 @@ def run(args: argparse.Namespace) -> Outcome:
                    channels=args.channels, seconds=args.seconds, speeds=args.speeds,
                    runs=args.runs_per_speed, workers=args.workers, seed=args.seed,
                    variation=args.variation, drives=args.drives, min_speed=_min_speed(args),
-                   force=args.force)
+                   train_seed0=args.drive_seed, force=args.force)
     print((Path(args.out) / "sim2real.md").read_text())
     out = Path(args.out)
     n, m = len(doc["drives"]["train"]), len(doc["drives"]["test"])
-    return Outcome({"seed": args.seed, "train drives": range(TRAIN_SEED0, TRAIN_SEED0 + n),
+    t0 = args.drive_seed
+    return Outcome({"seed": args.seed, "train drives": range(t0, t0 + n),
                     "test drives": range(TEST_SEED0, TEST_SEED0 + m)},
                    written_since(out, began), out)

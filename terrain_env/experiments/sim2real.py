@@ -105,6 +105,8 @@ class Plan:
     runs: int = 2
     #: m/s: windows (real and simulated) whose mean wheel speed is below it are left out
     min_speed: float = 0.0
+    #: the first training drive's seed (train block); the test drives start at TEST_SEED0
+    train_seed0: int = TRAIN_SEED0
 
 
 def parse_methods(methods: str | Sequence[str] | Mapping[str, dict], channel_set: str
@@ -148,12 +150,15 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
                    materials: str | os.PathLike | None = None, channels: str = "imu",
                    seconds: float = 20.0, speeds: int = 4, runs: int | None = None,
                    workers: int = 1, seed: int = 0, variation: float | None = None,
-                   drives: str = "lane", min_speed: float = MIN_WINDOW_SPEED) -> Plan:
+                   drives: str = "lane", min_speed: float = MIN_WINDOW_SPEED,
+                   train_seed0: int = TRAIN_SEED0) -> Plan:
     """Every input checked, each bad one a ValueError naming it (no data read, nothing run).
     ``variation``: the drives' ``material_variation`` (None: the env's default); ``drives``:
     one of :data:`DRIVES`; ``runs``: drives per speed or replayed piece (None: 2 lane, 1
     replay); ``min_speed``: m/s, the windows kept (real and simulated) move at least this
-    fast on average (0: every window)."""
+    fast on average (0: every window); ``train_seed0``: the first training drive's seed, in
+    the train block (another set of simulated training drives, e.g. to judge a simulator
+    setting on more than one)."""
     from classifiers.borealtc import PAPER_WINDOW_S
     from terrain_env.envs.variation import DEFAULT_VARIATION, MAX_VARIATION
     from terrain_env.utils.checks import check_real
@@ -179,8 +184,9 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
     variation = check_real("variation", DEFAULT_VARIATION if variation is None else variation,
                            0.0, hi=MAX_VARIATION)
     min_speed = check_real("min_speed", min_speed, 0.0, hi=MAX_WINDOW_SPEED)
+    _whole("train_seed0", train_seed0, 0, MAX_SEED)
     if drives == "lane":  # a replay's count is known once the runs are read (_check_seeds)
-        _check_seeds(len(names) * speeds * runs)
+        _check_seeds(len(names) * speeds * runs, train_seed0)
     fitted: dict[str, TerrainMaterial] = {}
     path, vibration = None, None
     if materials is not None:
@@ -198,7 +204,7 @@ def check_sim2real(robot: str, dataset: str, root: str | os.PathLike,
         vibration = load_vibration(path)
     return Plan(robot, root, names, table, plan_methods,
                 IMU + (MOTOR if channels == "imu+motor" else ()), path, fitted, vibration,
-                float(variation), drives, runs, float(min_speed))
+                float(variation), drives, runs, float(min_speed), int(train_seed0))
 
 
 def default_runs(drives: str) -> int:
@@ -206,10 +212,10 @@ def default_runs(drives: str) -> int:
     return 1 if drives == "replay" else 2
 
 
-def _check_seeds(n: int) -> None:
+def _check_seeds(n: int, train_seed0: int = TRAIN_SEED0) -> None:
     from terrain_env.utils.seeds import check_block
 
-    check_block(TRAIN_SEED0, n, "train", "training drive seeds")
+    check_block(train_seed0, n, "train", "training drive seeds")
     check_block(TEST_SEED0, n, "report", "test drive seeds")
 
 
@@ -488,6 +494,7 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
              seconds: float = 20.0, speeds: int = 4, runs: int | None = None,
              workers: int = 1, seed: int = 0, variation: float | None = None,
              drives: str = "lane", min_speed: float = MIN_WINDOW_SPEED,
+             train_seed0: int = TRAIN_SEED0,
              force: bool = False, log: Callable[[str], None] = print) -> dict:
     """Run both transfers; write ``out/sim2real.{md,csv,json}``, a confusion PNG per method and
     transfer and ``out/real_<method>.safetensors``. Returns the ``sim2real.json`` document.
@@ -504,7 +511,8 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
     from terrain_env.wrappers.belief import attach_class_map
 
     plan = check_sim2real(robot, dataset, root, methods, classes, mapping, materials, channels,
-                          seconds, speeds, runs, workers, seed, variation, drives, min_speed)
+                          seconds, speeds, runs, workers, seed, variation, drives, min_speed,
+                          train_seed0)
     check_outputs(sim2real_paths(out, list(plan.methods)),
                   {"--root": plan.root, "--materials": plan.materials}, force, "force=True")
     began = time.perf_counter()
@@ -523,13 +531,14 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
     if plan.drives == "replay":  # training: the calibration half's motions; test: the other's
         min_s = PAPER_WINDOW_S + 0.1
         train_jobs = replay_jobs(plan, mats, data, split, "calibration", seconds, plan.runs,
-                                  TRAIN_SEED0, motor_rate, min_s)
+                                  plan.train_seed0, motor_rate, min_s)
         test_jobs = replay_jobs(plan, mats, data, split, "evaluation", seconds, plan.runs,
                                  TEST_SEED0, motor_rate, min_s)
-        _check_seeds(max(len(train_jobs), len(test_jobs)))
+        _check_seeds(max(len(train_jobs), len(test_jobs)), plan.train_seed0)
         what = f"replays of the real runs' motion in pieces of up to {seconds:g} s"
     else:
-        train_jobs = _jobs(plan, mats, class_speeds, seconds, plan.runs, TRAIN_SEED0, motor_rate)
+        train_jobs = _jobs(plan, mats, class_speeds, seconds, plan.runs, plan.train_seed0,
+                           motor_rate)
         test_jobs = _jobs(plan, mats, class_speeds, seconds, plan.runs, TEST_SEED0, motor_rate)
         what = f"lane drives of {seconds:g} s"
     log(f"real: {len(cal_runs)} calibration runs ({len(y_cal)} windows), {len(eval_runs)} "
@@ -599,7 +608,8 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
                         "runs_per_speed": plan.runs,
                         "seed": seed, "material_variation": plan.variation,
                         "min_speed": plan.min_speed,
-                        "train_seeds": [TRAIN_SEED0, TRAIN_SEED0 + len(train_jobs) - 1],
+                        "train_seeds": [plan.train_seed0,
+                                        plan.train_seed0 + len(train_jobs) - 1],
                         "test_seeds": [TEST_SEED0, TEST_SEED0 + len(test_jobs) - 1]},
            "methods": plan.methods,
            "split": {c: split[c] for c in names},
