@@ -11,7 +11,9 @@ Three tables, all on 1.7 s windows every 0.1 s at 100 Hz (the BorealTC classifie
    windows' statistics of one kind (the per-axis means, ``ln std``, ``ln`` RMS of the first
    difference, or ``ln`` power in six log-spaced bands) labels the simulated windows: balanced
    accuracy and the share of windows given each class.
-3. **Where the level comes from.** One drive per material at the class's median real speed,
+3. **Where the band power differs.** Per class and axis, the median ln power of the simulated
+   windows minus the real ones' in six log-spaced bands (the ones of table 2).
+4. **Where the level comes from.** One drive per material at the class's median real speed,
    ``material_variation=0``, with the Husky's chassis-vibration model whole, with its lug
    impacts only, with its drivetrain ripple only, and without it (the rigid-body simulation
    and the IMU noise alone).
@@ -36,6 +38,12 @@ def windows(x: np.ndarray, rate: float) -> np.ndarray:
     from terrain_env.experiments.sim2real import cut_windows
 
     return cut_windows(x, int(round(WINDOW_S * rate)), int(round(HOP_S * rate)))
+
+
+def band_edges_hz(n: int, rate: float) -> list[tuple[float, float]]:
+    """The six log-spaced bands of :func:`window_stats` for windows of ``n`` samples (Hz)."""
+    edges = np.unique(np.round(np.geomspace(1, n // 2 + 1, 7)).astype(int))
+    return [(a * rate / n, b * rate / n) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
 def window_stats(X: np.ndarray) -> dict[str, np.ndarray]:
@@ -132,6 +140,17 @@ def main(argv: list[str] | None = None) -> None:
         bal = np.mean([np.mean(pred[sy == c] == c) for c in classes])
         print(row([kind, f"{100 * bal:.1f}", *(f"{100 * np.mean(pred == c):.0f}"
                                              for c in classes)]))
+
+    bands = band_edges_hz(W, rate)
+    print("\n## Where the band power differs: median ln band power, sim - real\n")
+    print(row(["class", "axis", *(f"{lo:.1f}-{hi:.1f} Hz" for lo, hi in bands)]))
+    print(row(["---"] * (2 + len(bands))))
+    nb, na = len(bands), len(cal.IMU_AXES)
+    for cls in classes:
+        diff = (np.median(sim["ln bands"][sy == cls], 0)
+                - np.median(real["ln bands"][ry == cls], 0)).reshape(nb, na)
+        for j, a in enumerate(cal.IMU_AXES):
+            print(row([cls, a, *(f"{d:+.2f}" for d in diff[:, j])]))
 
     print("\n## Where the level comes from: ln(window std), one drive per material at the "
           "class's median real speed, material_variation 0\n")

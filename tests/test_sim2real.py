@@ -355,3 +355,20 @@ def test_the_drive_seed_through_the_command_line(made_up_root, tmp_path, cli) ->
                         "--out", str(tmp_path / "o")])
     assert code == 2 and "training drive seeds 9999..10000 leave the train block" in err
     assert not (tmp_path / "o" / "sim2real.md").exists()
+
+
+@pytest.mark.skipif(not BOREALTC.is_dir(), reason="BorealTC is not at ../shared/data/borealtc")
+def test_the_window_level_tables_cover_every_class_and_axis(run_example) -> None:
+    out = run_example("husky_window_levels", [str(BOREALTC), "--seconds", "2.5"])
+    for title in ("## Levels", "## A real-trained logistic regression",
+                  "## Where the band power differs", "## Where the level comes from"):
+        assert title in out
+    classes = ("ASPHALT", "FLOORING", "ICE", "SANDY_LOAM", "SNOW")
+    diffs = [line for line in out.splitlines() if "| sim - real |" in line]
+    assert [line.split("|")[1].strip() for line in diffs] == list(classes)
+    for line in diffs:  # six axes, each a finite signed number
+        cells = [c.strip() for c in line.strip("| ").split("|")][2:]
+        assert len(cells) == 6 and all(np.isfinite(float(c)) for c in cells)
+    # one row per class and axis in the band table, four simulations per class after it
+    assert sum(line.startswith("| SNOW | gyro_") for line in out.splitlines()) == 3
+    assert out.count("| no vibration model |") == len(classes)
