@@ -152,9 +152,7 @@ class WindowSpectralScorer:
     batch path up to rounding (about 1e-12)."""
 
     def __init__(self, model: ClassGaussianNovelty, n_samples: int, n_bands: int = 8):
-        n = n_samples // 2 + 1
-        edges = np.unique(np.round(np.geomspace(1, n, n_bands + 1)).astype(int))
-        edges = edges[np.r_[True, np.diff(edges) > 0]]  # the bands spectral_features keeps
+        edges = spectral_band_edges(n_samples, n_bands)
         self.edges = np.ascontiguousarray(edges, np.int64)
         self.n_samples = int(n_samples)
         # rows of L' are contiguous: (z - m) L = L' (z - m), L lower triangular
@@ -230,6 +228,13 @@ NOVELTY_STATE_KEYS: dict[str, tuple[str, ...]] = {name: m.STATE_KEYS
                                                    for name, m in NOVELTY_MODELS.items()}
 
 
+def spectral_band_edges(n_samples: int, n_bands: int = 8) -> np.ndarray:
+    """The rfft bin edges of :func:`spectral_features`' log-spaced bands for windows of
+    ``n_samples``: bin 1 to the last, fewer bands where low edges round to one bin."""
+    n = n_samples // 2 + 1
+    return np.unique(np.round(np.geomspace(1, n, n_bands + 1)).astype(int))
+
+
 def spectral_features(X: np.ndarray, n_bands: int = 8) -> np.ndarray:
     """Per channel of windows ``[n, T, C]``: log standard deviation, log RMS of the first
     difference and log power in ``n_bands`` log-spaced frequency bands (``[n, C (2 +
@@ -241,10 +246,9 @@ def spectral_features(X: np.ndarray, n_bands: int = 8) -> np.ndarray:
         raise ValueError(f"windows must be [n, T >= 4, C], got {X.shape}")
     centred = X - X.mean(axis=1, keepdims=True)
     spec = np.abs(np.fft.rfft(centred, axis=1)) ** 2
-    n = spec.shape[1]
-    edges = np.unique(np.round(np.geomspace(1, n, n_bands + 1)).astype(int))
+    edges = spectral_band_edges(X.shape[1], n_bands)
     power = [np.log(spec[:, a:b, :].mean(axis=1) + 1e-12)
-             for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
+             for a, b in zip(edges[:-1], edges[1:], strict=True)]
     rms_diff = np.sqrt(np.mean(np.diff(X, axis=1) ** 2, axis=1))
     return np.concatenate([np.log(X.std(axis=1) + 1e-9), np.log(rms_diff + 1e-9),
                            np.stack(power, axis=1).reshape(len(X), -1)], axis=1)

@@ -31,6 +31,7 @@ import dataclasses
 import numpy as np
 
 WINDOW_S, HOP_S = 1.7, 0.1
+N_BANDS = 6  # log-spaced bands of the window statistics
 
 
 def windows(x: np.ndarray, rate: float) -> np.ndarray:
@@ -41,22 +42,23 @@ def windows(x: np.ndarray, rate: float) -> np.ndarray:
 
 
 def band_edges_hz(n: int, rate: float) -> list[tuple[float, float]]:
-    """The six log-spaced bands of :func:`window_stats` for windows of ``n`` samples (Hz)."""
-    edges = np.unique(np.round(np.geomspace(1, n // 2 + 1, 7)).astype(int))
-    return [(a * rate / n, b * rate / n) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    """The six bands of :func:`window_stats` for windows of ``n`` samples (Hz)."""
+    from classifiers.novelty import spectral_band_edges
+
+    e = spectral_band_edges(n, N_BANDS)
+    return [(a * rate / n, b * rate / n) for a, b in zip(e[:-1], e[1:], strict=True)]
 
 
 def window_stats(X: np.ndarray) -> dict[str, np.ndarray]:
-    """Per window and axis: mean, ln std, ln RMS of the first difference, ln band powers."""
+    """Per window and axis: mean, then ``classifiers.novelty.spectral_features``' ln std,
+    ln RMS of the first difference and ln power in :data:`N_BANDS` log-spaced bands."""
+    from classifiers.novelty import spectral_features
+
     X = np.asarray(X, np.float64)
-    c = X - X.mean(axis=1, keepdims=True)
-    spec = np.abs(np.fft.rfft(c, axis=1)) ** 2
-    edges = np.unique(np.round(np.geomspace(1, spec.shape[1], 7)).astype(int))
-    bands = np.stack([np.log(spec[:, a:b].mean(axis=1) + 1e-12)
-                      for a, b in zip(edges[:-1], edges[1:], strict=True)], axis=1)
-    return {"mean": X.mean(axis=1), "ln std": np.log(X.std(axis=1) + 1e-9),
-            "ln diff": np.log(np.sqrt(np.mean(np.diff(X, axis=1) ** 2, axis=1)) + 1e-9),
-            "ln bands": bands.reshape(len(X), -1)}
+    C = X.shape[2]
+    F = spectral_features(X, N_BANDS)
+    return {"mean": X.mean(axis=1), "ln std": F[:, :C], "ln diff": F[:, C:2 * C],
+            "ln bands": F[:, 2 * C:]}
 
 
 def drive_imu(material, speed: float, seconds: float, seed: int, variation: float,

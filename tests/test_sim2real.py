@@ -307,7 +307,7 @@ def test_standing_windows_are_left_out_of_both_sides(made_up_root, tmp_path) -> 
     speeds = s2r.window_speeds(np.abs(x[:, 6] + x[:, 7]) / 2, W, H)
     assert len(X_all) == 24 and len(X_moving) == int(np.sum(speeds >= 0.05)) == 18
     assert list(y) == ["ICE"] * 18 and used == ["ICE/imu_00"]
-    assert s2r._standing_share(data, split, "calibration", W, H, 0.05) == \
+    assert s2r._standing_share(data, split, "calibration", W, H, 0.05, y) == \
         {"ICE": 0.25}  # the 6 windows wholly or mostly standing
     imu_only = SimpleNamespace(channels=data.channels[:6], runs=data.runs)
     with pytest.raises(ValueError, match=r"min_speed=0.05 needs the wheel speeds velL, velR"):

@@ -314,17 +314,16 @@ def real_set(data, split: Mapping[str, Mapping[str, list]], half: str,
 
 
 def _standing_share(data, split: Mapping[str, Mapping[str, list]], half: str, W: int, H: int,
-                    min_speed: float) -> dict[str, float]:
-    """Per class, the share of one half's windows left out by ``min_speed`` (0 when none is)."""
+                    min_speed: float, kept: np.ndarray) -> dict[str, float]:
+    """Per class, the share of one half's windows left out by ``min_speed``: one minus the
+    windows :func:`real_set` kept (their labels ``kept``) over all its runs' windows."""
     if min_speed <= 0:
         return {c: 0.0 for c in split}
-    by_id = {r["attrs"]["run_id"]: r for r in data.runs}
+    lengths = {r["attrs"]["run_id"]: len(r["sensors"]) for r in data.runs}
     out = {}
     for c, h in split.items():
-        v = [window_speeds(cal.wheel_speed(x, data.channels), W, H)
-             for x in (by_id[rid]["sensors"] for rid in h[half]) if len(x) >= W]
-        v = np.concatenate(v) if v else np.zeros(0)
-        out[c] = round(float(np.mean(v < min_speed)), 4) if len(v) else 0.0
+        total = sum((lengths[rid] - W) // H + 1 for rid in h[half] if lengths[rid] >= W)
+        out[c] = round(1.0 - float(np.sum(kept == c)) / total, 4) if total else 0.0
     return out
 
 
@@ -365,7 +364,7 @@ def drive(job: tuple) -> dict:
     names = list(rec["_channels"])
     picked = [names.index(c) for c in (*channels, "velL", "velR")]
     y = cal.resample(rec["sensors"][:, picked], rec["_rate"], cal.RATE_HZ)
-    x, speed = y[:, :len(channels)], np.abs(y[:, -2] + y[:, -1]) / 2
+    x, speed = y[:, :len(channels)], cal.wheel_speed(y[:, -2:], ("velL", "velR"))
     motor = [i for i, c in enumerate(channels) if c in MOTOR]
     if motor and len(x):
         x[:, motor] = _hold(x[:, motor], cal.RATE_HZ, motor_rate)
@@ -523,8 +522,8 @@ def sim2real(robot: str, root: str | os.PathLike, out: str | os.PathLike, *,
     cols = [list(data.channels).index(c) for c in plan.channels]
     X_cal, y_cal, cal_runs = real_set(data, split, "calibration", cols, W, H, plan.min_speed)
     X_eval, y_eval, eval_runs = real_set(data, split, "evaluation", cols, W, H, plan.min_speed)
-    standing = {half: _standing_share(data, split, half, W, H, plan.min_speed)
-                for half in ("calibration", "evaluation")}
+    standing = {half: _standing_share(data, split, half, W, H, plan.min_speed, y)
+                for half, y in (("calibration", y_cal), ("evaluation", y_eval))}
     # fitted materials by name inside the block, the catalogue's outside it
     mats = {c: plan.fitted.get(plan.mapping[c], get_material(plan.mapping[c]))
             for c in plan.classes}
